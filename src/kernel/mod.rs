@@ -1,0 +1,6 @@
+//! Physics kernels: velocity fields and closed-form displacements of a fixed tracer by one
+//! straight swimmer run. Everything above this module calls these functions; none keeps a copy.
+
+pub mod far_field;
+pub mod quadrature;
+pub mod squirmer;

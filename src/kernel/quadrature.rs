@@ -1,0 +1,1 @@
+//! Adaptive quadrature. PENDING (kernel helper).

@@ -1,0 +1,1 @@
+//! Two-mode squirmer kernel. PENDING (kernel helper).

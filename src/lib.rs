@@ -1,0 +1,29 @@
+//! # stir
+//!
+//! Tracer stirring by dilute suspensions of run-and-tumble dipole swimmers (spherical
+//! squirmers), in open space and in confined boxes, after Pushkin & Yeomans, *Stirring by
+//! swimmers in confined microenvironments*.
+//!
+//! Layers, bottom to top (none calls anything above it):
+//! - [`kernel`]: far-field (stresslet) and squirmer velocity fields and their closed-form
+//!   run displacements; quadrature used to check them.
+//! - [`domain`]: unbounded / periodic / antipodal cubes and run folding.
+//! - [`run`]: one run's effect on one tracer in a domain (fold + kernel + closest approach),
+//!   shared by every estimator and engine.
+//! - [`swimmer`]: parameters `(a, V, β)`, run-length laws and tumble laws.
+//! - [`rng`], [`stats`]: index-seeded random streams; tallies and estimates.
+//! - [`scene`]: TOML → validated [`scene::Scene`].
+//! - [`estimate`]: the fast, time-free `D_rr` estimator.
+//! - [`engine`]: the event-driven time-domain engine.
+//! - [`output`]: atomic CSV/SVG/TOML writers.
+
+pub mod domain;
+pub mod engine;
+pub mod estimate;
+pub mod kernel;
+pub mod output;
+pub mod rng;
+pub mod run;
+pub mod scene;
+pub mod stats;
+pub mod swimmer;

@@ -1,0 +1,1 @@
+//! Scene errors. PENDING (scene helper).

@@ -1,0 +1,153 @@
+//! Scenes: TOML text → raw serde structs ([`raw`]) → validated, typed [`Scene`] ([`validate`]).
+//!
+//! Nothing runs until the whole scene has been validated. Every error names the file, the key,
+//! the value and the allowed range ([`SceneError`]).
+
+pub mod error;
+pub mod raw;
+pub mod validate;
+
+pub use error::SceneError;
+
+use crate::domain::Domain;
+use crate::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
+
+/// The current scene schema version.
+pub const SCHEMA_VERSION: u32 = 1;
+
+/// A validated scene: every value is in range and every unit resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Scene {
+    /// `name`.
+    pub name: String,
+    /// `[swimmer] radius, speed, beta`.
+    pub swimmer: SwimmerParams,
+    /// `[swimmer] run`.
+    pub run_law: RunLaw,
+    /// `[swimmer] tumble`.
+    pub tumble: TumbleLaw,
+    /// `[domain] bc, box`.
+    pub domain: Domain,
+    /// Resolved suspension.
+    pub suspension: Suspension,
+    /// `[tracers] count` (default 1).
+    pub tracers: u64,
+    /// `[effects]`: only these are built and run.
+    pub effects: Effects,
+    /// `[measure.<name>]` tables.
+    pub measures: Measures,
+    /// `[run] seed, threads`.
+    pub settings: RunSettings,
+}
+
+/// The swimmer suspension, resolved from exactly one of `swimmers`, `density`,
+/// `volume_fraction`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Suspension {
+    /// Number density `n` (1/length³). With `swimmers = N` in a box, `n = N / L³`.
+    pub density: f64,
+    /// Swimmer count in the box: as given, or `round(n L³)` when a density or volume fraction
+    /// is given in a box. `None` in unbounded space.
+    pub swimmers: Option<u64>,
+    /// Which key the user gave.
+    pub given: SuspensionKey,
+}
+
+/// Which suspension key a scene used.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum SuspensionKey {
+    /// `swimmers = N`.
+    Swimmers,
+    /// `density = n`.
+    Density,
+    /// `volume_fraction = Φ`, `n = Φ / ((4π/3) a³)`.
+    VolumeFraction,
+}
+
+/// The effects a scene asks for. `None` means off: nothing is built for it.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Effects {
+    /// `far_field = { exclusion = ε }`: stresslet displacement by every run; runs whose
+    /// folded path passes within `ε` (length, default `a`) of a tracer contribute nothing.
+    pub far_field: Option<FarField>,
+    /// `thermal = { diffusivity = D_T }`: independent Brownian increments of each tracer.
+    pub thermal: Option<Thermal>,
+}
+
+/// Far-field effect settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FarField {
+    /// Exclusion radius `ε` (length, ≥ 0). Default: the swimmer radius.
+    pub exclusion: f64,
+}
+
+/// Thermal-noise effect settings.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Thermal {
+    /// Tracer thermal diffusivity `D_T` (length²/time, ≥ 0).
+    pub diffusivity: f64,
+}
+
+/// The quantities to estimate.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Measures {
+    /// `[measure.drr]`: the fast, time-free `D_rr` estimator.
+    pub drr: Option<DrrMeasure>,
+    /// `[measure.msd]`: event-driven MSD(t) and long-time D.
+    pub msd: Option<MsdMeasure>,
+}
+
+/// `[measure.drr]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DrrMeasure {
+    /// Stopping rule.
+    pub stop: DrrStop,
+    /// Number of run–run correlation lags summed for the long-time value.
+    pub chain: ChainLength,
+}
+
+/// When the `D_rr` estimator stops sampling.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum DrrStop {
+    /// `samples = N`: exactly N sampled chains.
+    Samples(u64),
+    /// `rel_error = r`: sample until the relative standard error of `D` is ≤ r (with a cap of
+    /// `max_samples`).
+    RelError {
+        /// Target relative standard error, in (0, 1).
+        target: f64,
+        /// Hard cap on samples.
+        max_samples: u64,
+    },
+}
+
+/// How many lags of run–run correlations the long-time estimate includes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ChainLength {
+    /// Chosen from the tumble law and the domain (see `estimate::drr`).
+    Auto,
+    /// Exactly this many lags (0 = single-run estimate only).
+    Lags(u32),
+}
+
+/// `[measure.msd]`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MsdMeasure {
+    /// Simulated time per realization (time, ≥ 0).
+    pub duration: f64,
+    /// Number of independent boxes R (≥ 1).
+    pub realizations: u64,
+    /// Output times, sorted, unique, in `[0, duration]`.
+    pub times: Vec<f64>,
+    /// Fit window `[t_min, t_max]` for the long-time slope, if given.
+    pub fit: Option<(f64, f64)>,
+}
+
+/// `[run]`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct RunSettings {
+    /// Master seed (default 1).
+    pub seed: u64,
+    /// Worker threads; 0 = all cores (default 0).
+    pub threads: usize,
+}

@@ -1,0 +1,1 @@
+//! Raw scene structs. PENDING (scene helper).

@@ -1,0 +1,1 @@
+//! Validation. PENDING (scene helper).
