@@ -1,13 +1,65 @@
 //! Domains: unbounded space and the tracer-centred cube of side `L` with periodic or antipodal
 //! re-injection. One function, [`Domain::fold_run`], folds a straight run into its pieces
-//! inside the cube.
+//! inside the cube; [`Domain::run_end`], [`Domain::run_min_dist_sq`] and
+//! [`Domain::run_summary`] give the same answers without visiting every piece.
 //!
-//! Positions are those of the swimmer relative to the tracer, `p = x_swimmer − x_tracer`; the
-//! cube is `[−L/2, L/2]³` centred on the tracer.
+//! # Conventions
+//! Positions are those of the swimmer relative to the tracer, `p = x_swimmer − x_tracer`
+//! (length); the cube is `[−L/2, L/2]³` centred on the tracer. A run of length `s ≥ 0` along
+//! the unit direction `k` moves `p → p + s k`.
 //!
-//! IMPLEMENTATION PENDING (owned by the domain helper).
+//! * **Periodic**: leaving through face `±e_j` at `q` re-enters at `q ∓ L e_j` (the minimum
+//!   image relative to the tracer). At an edge or corner every exiting axis wraps in the same
+//!   crossing.
+//! * **Antipodal**: leaving at `q` re-enters at `−q` with the same `k`. After re-entry the
+//!   swimmer traverses the point reflection of its own chord, backwards: if the line through
+//!   `p` along `k` meets the cube in the chord `C = [e0, q1]` (backward exit `e0`, forward exit
+//!   `q1`, length `c`), the pieces are `[p → q1]`, `[−q1 → −e0]`, `[e0 → q1]`, `[−q1 → −e0]`, …
+//!   So the end point and the closest approach follow in O(1) from `s` modulo `2c`.
+//!
+//! # Pieces and boundary cases
+//! * A run always has at least one piece. `s = 0` gives exactly one piece of length 0 at the
+//!   (canonical) start. Otherwise every piece has positive length (except the single piece of
+//!   a parked run, below): a start on a face with `k` pointing out wraps at `t = 0` without
+//!   emitting a zero-length piece.
+//! * A crossing at exactly `t = s` is not performed: the run ends on the exit face. So the end
+//!   of a run is always the end of its last piece.
+//! * Crossings of several axes closer than `1e-12 L` in time are one crossing (edges and
+//!   corners), so rounding never produces spurious tiny pieces or loops there.
+//! * Starts slightly outside the cube (rounding) are accepted: they are clamped onto it
+//!   (periodic starts farther out than `1e-12 L` are wrapped; see [`Domain::fold_point`]).
+//! * Antipodal *parked* runs: when the chord is shorter than `1e-12 L` (the line only touches
+//!   the cube at an edge or corner point, or nearly), the swimmer would bounce forever along
+//!   a chord and its reflection, both shorter than `1e-12 L`. Such a run is parked at its forward exit `q1`
+//!   after its first piece `[p → q1]`; the remaining length `s − |q1 − p|` is spent without
+//!   moving, so there the lengths of the pieces add up to less than `s`. This is the only case
+//!   where they do.
+//! * `s` must be finite and `≥ 0`; a negative, NaN or infinite `s` is treated as 0 (debug
+//!   builds assert), so no call loops forever. Finite input never gives NaN output.
+//!
+//! # Accuracy and cost
+//! Every piece end is clamped into the cube, and crossing times of axis `j` are computed from
+//! the arithmetic sequence `t_j0 + n L/|k_j|` rather than by accumulating steps, so rounding
+//! does not random-walk: positions carry an error of a few `ε s` (the rounding of `s` itself),
+//! independently of the number of crossings. (Antipodal ends also inherit `n ε L/|k_j|` after
+//! `n` pieces: a chord's length is known to `ε L/|k_j|` when the line grazes face `j`. That
+//! is the conditioning of the problem, not drift.) The periodic fold costs O(number of crossings)
+//! (about `s (|k_x| + |k_y| + |k_z|)/L`). Antipodal [`Domain::run_end`],
+//! [`Domain::run_min_dist_sq`] and [`Domain::run_summary`] are O(1); the antipodal
+//! [`Domain::fold_run`] visits `≈ s/c` pieces, at most `s/(1e-12 L)`.
 
 use nalgebra::Vector3;
+
+/// Two axis crossings closer than this (times `L`, in run length) are merged into one edge or
+/// corner crossing. Merging moves a piece end by at most this much, well inside rounding of
+/// long runs and inside the box tolerance of [`Domain::contains`].
+const MERGE_REL: f64 = 1e-12;
+
+/// Antipodal chords shorter than this (times `L`) park the run (see the module docs).
+const CHORD_MIN_REL: f64 = 1e-12;
+
+/// Tolerance of [`Domain::contains`], relative to `L`.
+const CONTAINS_REL: f64 = 1e-12;
 
 /// Re-injection convention at the faces of the cube.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -34,11 +86,12 @@ impl Boundary {
 /// One straight piece of a folded run, inside the cube.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Piece {
-    /// Start (swimmer relative to tracer), length.
+    /// Start of the piece, swimmer relative to tracer (length), inside the cube.
     pub start: Vector3<f64>,
-    /// End, `start + length k` (clamped into the cube).
+    /// End, `start + length k` up to rounding (clamped into the cube).
     pub end: Vector3<f64>,
-    /// Length of the piece (≥ 0).
+    /// Length of the piece (length, ≥ 0; 0 only as the single piece of a run with `s = 0` or
+    /// of a parked antipodal run that starts at its exit point).
     pub length: f64,
 }
 
@@ -46,5 +99,620 @@ pub struct Piece {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Domain {
     bc: Boundary,
+    /// Box side `L` (length); `+∞` when unbounded.
     side: f64,
+}
+
+/// The chord of the cube cut by the line through a point `p` along `k` (see the module docs).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Chord {
+    /// Backward exit `e0 = p − t_back k` (clamped onto the cube).
+    pub back: Vector3<f64>,
+    /// Forward exit `q1 = p + t_fwd k` (clamped onto the cube).
+    pub exit: Vector3<f64>,
+    /// Distance from `p` back to `e0` (length, ≥ 0).
+    pub t_back: f64,
+    /// Distance from `p` forward to `q1` (length, ≥ 0).
+    pub t_fwd: f64,
+    /// Chord length `c = t_back + t_fwd` (length).
+    pub len: f64,
+}
+
+/// What a run does in a domain, without the list of pieces: see [`Domain::run_summary`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RunSummary {
+    /// Start of the first piece (after any re-injection at `t = 0`), in the cube.
+    pub first_start: Vector3<f64>,
+    /// End position, equal to the end of the last piece of [`Domain::fold_run`].
+    pub end: Vector3<f64>,
+    /// Minimum over the pieces of the squared distance to the tracer (length²).
+    pub min_dist_sq: f64,
+    /// Number of pieces [`Domain::fold_run`] visits (≥ 1).
+    pub pieces: u64,
+    /// Length of the first piece (length); equals `s` when `pieces == 1`, except for a parked
+    /// antipodal run.
+    pub first_len: f64,
+}
+
+/// How an antipodal run unfolds, in O(1) (see the module docs).
+#[derive(Debug, Clone, Copy)]
+enum AntipodalPlan {
+    /// No crossing: one piece from `start` of length `s`.
+    Straight { end: Vector3<f64> },
+    /// Chord too short: one piece `[start → q1]`, then parked at `q1`.
+    Parked { chord: Chord },
+    /// At least one crossing. After the first piece `[start → q1]` (omitted when `t_fwd = 0`)
+    /// come `pairs` pairs of full pieces `[−q1 → −e0]`, `[e0 → q1]`, then a tail of length
+    /// `tail ∈ (0, 2c]`: `[−q1 → −q1 + tail k]` if `tail ≤ c`, else the full `[−q1 → −e0]`
+    /// and `[e0 → e0 + (tail − c) k]`.
+    Folded {
+        chord: Chord,
+        pairs: u64,
+        tail: f64,
+        end: Vector3<f64>,
+    },
+}
+
+#[inline]
+fn clamp_box(p: &Vector3<f64>, h: f64) -> Vector3<f64> {
+    p.map(|x| x.clamp(-h, h))
+}
+
+/// Closest approach², `min_{t ∈ [0, len]} |start + t k|²` (length²), of the segment from
+/// `start` (swimmer relative to tracer) along unit `k` to the tracer at the origin.
+/// `len ≤ 0` (or NaN) gives `|start|²`.
+#[inline]
+pub fn segment_min_dist_sq(start: &Vector3<f64>, k: &Vector3<f64>, len: f64) -> f64 {
+    // `max(0).min(len)` rather than `clamp`: never panics, NaN falls back to t = 0.
+    let t = (-start.dot(k)).min(len).max(0.0);
+    (start + k * t).norm_squared()
+}
+
+impl Domain {
+    /// All space: no folding, every run is one piece.
+    pub fn unbounded() -> Domain {
+        Domain {
+            bc: Boundary::Unbounded,
+            side: f64::INFINITY,
+        }
+    }
+
+    /// Periodic cube of side `side = L` (length, finite, > 0; validated by the scene layer).
+    pub fn periodic(side: f64) -> Domain {
+        Domain::new(Boundary::Periodic, side)
+    }
+
+    /// Antipodal cube of side `side = L` (length, finite, > 0; validated by the scene layer).
+    pub fn antipodal(side: f64) -> Domain {
+        Domain::new(Boundary::Antipodal, side)
+    }
+
+    /// Domain with convention `bc` and side `side = L` (length); `side` is ignored for
+    /// [`Boundary::Unbounded`].
+    pub fn new(bc: Boundary, side: f64) -> Domain {
+        match bc {
+            Boundary::Unbounded => Domain::unbounded(),
+            _ => {
+                debug_assert!(side > 0.0 && side.is_finite(), "box side {side}");
+                Domain { bc, side }
+            }
+        }
+    }
+
+    /// The re-injection convention.
+    pub fn boundary(&self) -> Boundary {
+        self.bc
+    }
+
+    /// Box side `L` (length); `None` when unbounded.
+    pub fn side(&self) -> Option<f64> {
+        match self.bc {
+            Boundary::Unbounded => None,
+            _ => Some(self.side),
+        }
+    }
+
+    /// Half side `L/2` (length); `+∞` when unbounded.
+    #[inline]
+    pub fn half(&self) -> f64 {
+        0.5 * self.side
+    }
+
+    /// Box volume `L³` (length³); `None` when unbounded.
+    pub fn volume(&self) -> Option<f64> {
+        self.side().map(|l| l * l * l)
+    }
+
+    /// Whether `p` lies in the closed cube `[−L/2, L/2]³`, with tolerance `1e-12 L`. Always true
+    /// when unbounded.
+    pub fn contains(&self, p: &Vector3<f64>) -> bool {
+        match self.bc {
+            Boundary::Unbounded => true,
+            _ => p.amax() <= self.half() + CONTAINS_REL * self.side,
+        }
+    }
+
+    /// Minimum image of a separation `d` (length): periodic wraps each component into
+    /// `[−L/2, L/2)`; the other conventions return `d` unchanged.
+    pub fn min_image(&self, d: &Vector3<f64>) -> Vector3<f64> {
+        match self.bc {
+            Boundary::Periodic => d.map(|x| wrap(x, self.side)),
+            _ => *d,
+        }
+    }
+
+    /// Canonical representative of a start position `p` (length): periodic components outside
+    /// the closed cube by more than `1e-12 L` are wrapped into it, those within `1e-12 L` of it
+    /// (rounding) are clamped onto its face, and components on or inside it are kept, so a point
+    /// on a face stays there; antipodal positions are clamped onto the cube (meant for rounding
+    /// excursions: the antipodal identification acts on the boundary only, so a point far
+    /// outside has no canonical image); unbounded positions are returned unchanged.
+    pub fn fold_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
+        let h = self.half();
+        match self.bc {
+            Boundary::Unbounded => *p,
+            Boundary::Periodic => {
+                let slack = h + CONTAINS_REL * self.side;
+                p.map(|x| {
+                    if x.abs() <= h {
+                        x
+                    } else if x.abs() <= slack {
+                        // A rounding excursion: clamping keeps the point on its face, where
+                        // wrapping would put it a hair inside the opposite face and emit a
+                        // sliver piece there.
+                        x.clamp(-h, h)
+                    } else {
+                        wrap(x, self.side).clamp(-h, h)
+                    }
+                })
+            }
+            Boundary::Antipodal => clamp_box(p, h),
+        }
+    }
+
+    /// The chord cut from the cube by the line through `p` along `k` (`p` is first taken to
+    /// its canonical representative, [`Domain::fold_point`]). For an unbounded domain, or a
+    /// `k` without nonzero component, the distances are infinite and both ends equal `p`.
+    pub fn chord(&self, p: &Vector3<f64>, k: &Vector3<f64>) -> Chord {
+        let p = self.fold_point(p);
+        let h = self.half();
+        let mut t_fwd = f64::INFINITY;
+        let mut t_back = f64::INFINITY;
+        for j in 0..3 {
+            let kj = k[j];
+            if kj > 0.0 {
+                t_fwd = t_fwd.min((h - p[j]) / kj);
+                t_back = t_back.min((h + p[j]) / kj);
+            } else if kj < 0.0 {
+                t_fwd = t_fwd.min((h + p[j]) / -kj);
+                t_back = t_back.min((h - p[j]) / -kj);
+            }
+        }
+        // With a clamped p both distances are ≥ 0; max(0) guards a non-finite side.
+        let t_fwd = t_fwd.max(0.0);
+        let t_back = t_back.max(0.0);
+        let (exit, back) = if t_fwd.is_finite() && t_back.is_finite() {
+            (
+                clamp_box(&(p + k * t_fwd), h),
+                clamp_box(&(p - k * t_back), h),
+            )
+        } else {
+            (p, p)
+        };
+        Chord {
+            back,
+            exit,
+            t_back,
+            t_fwd,
+            len: t_fwd + t_back,
+        }
+    }
+
+    /// Visit the straight pieces of the run from `p` along unit `k` of length `s` (length) in
+    /// order, and return the end position (in the cube). See the module docs for the rules
+    /// (at least one piece; zero-length only for `s = 0`; parked antipodal runs).
+    /// Cost: linear in the number of pieces.
+    pub fn fold_run<F: FnMut(&Piece)>(
+        &self,
+        p: &Vector3<f64>,
+        k: &Vector3<f64>,
+        s: f64,
+        mut visit: F,
+    ) -> Vector3<f64> {
+        let s = sanitize_len(s);
+        match self.bc {
+            Boundary::Unbounded => {
+                let end = p + k * s;
+                visit(&Piece {
+                    start: *p,
+                    end,
+                    length: s,
+                });
+                end
+            }
+            Boundary::Periodic => self.fold_periodic(p, k, s, &mut visit),
+            Boundary::Antipodal => self.fold_antipodal(p, k, s, &mut visit),
+        }
+    }
+
+    /// The pieces of [`Domain::fold_run`], collected.
+    pub fn fold_pieces(&self, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vec<Piece> {
+        let mut v = Vec::new();
+        self.fold_run(p, k, s, |pc| v.push(*pc));
+        v
+    }
+
+    /// End position of the run (length), in O(1). Unbounded: `p + s k`. Periodic: the minimum
+    /// image of `p + s k` (one wrap per component, so no drift), which may differ from the
+    /// last piece end of [`Domain::fold_run`] by a lattice vector `L n` when the end lies on a
+    /// face; components already inside the cube are not wrapped. Antipodal: exactly the last
+    /// piece end of [`Domain::fold_run`].
+    pub fn run_end(&self, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector3<f64> {
+        let s = sanitize_len(s);
+        match self.bc {
+            Boundary::Unbounded => p + k * s,
+            Boundary::Periodic => {
+                let h = self.half();
+                let p = self.fold_point(p);
+                (p + k * s).map(|x| {
+                    if x.abs() <= h {
+                        x
+                    } else {
+                        wrap(x, self.side).clamp(-h, h)
+                    }
+                })
+            }
+            Boundary::Antipodal => match self.antipodal_plan(p, k, s).1 {
+                AntipodalPlan::Straight { end } | AntipodalPlan::Folded { end, .. } => end,
+                AntipodalPlan::Parked { chord } => chord.exit,
+            },
+        }
+    }
+
+    /// Minimum squared distance (length²) from the tracer (origin) to the run's folded path:
+    /// the minimum of [`segment_min_dist_sq`] over the pieces. Unbounded and antipodal O(1);
+    /// periodic linear in crossings (O(1) when the run stays in the cube).
+    pub fn run_min_dist_sq(&self, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> f64 {
+        self.run_summary(p, k, s).min_dist_sq
+    }
+
+    /// End, closest approach and number of pieces of a run, without allocating. O(1) for
+    /// unbounded and antipodal domains and for periodic runs that stay in the cube; otherwise
+    /// one pass of the periodic fold.
+    pub fn run_summary(&self, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> RunSummary {
+        let s = sanitize_len(s);
+        match self.bc {
+            Boundary::Unbounded => RunSummary {
+                first_start: *p,
+                end: p + k * s,
+                min_dist_sq: segment_min_dist_sq(p, k, s),
+                pieces: 1,
+                first_len: s,
+            },
+            Boundary::Periodic => {
+                let start = self.fold_point(p);
+                let mut min_dist_sq = f64::INFINITY;
+                let mut pieces = 0u64;
+                let mut first_len = 0.0;
+                let mut first_start = start;
+                let end = self.fold_periodic(&start, k, s, &mut |pc: &Piece| {
+                    min_dist_sq = min_dist_sq.min(segment_min_dist_sq(&pc.start, k, pc.length));
+                    if pieces == 0 {
+                        first_len = pc.length;
+                        first_start = pc.start;
+                    }
+                    pieces += 1;
+                });
+                RunSummary {
+                    first_start,
+                    end,
+                    min_dist_sq,
+                    pieces,
+                    first_len,
+                }
+            }
+            Boundary::Antipodal => self.antipodal_summary(p, k, s),
+        }
+    }
+
+    /// Periodic fold (see the module docs). Per axis `j`, crossing `n` happens at
+    /// `t_j0 + n L/|k_j|`; the position of axis `j` is computed from its last crossing (where it
+    /// sat exactly on the entry face), so errors do not accumulate over crossings.
+    fn fold_periodic<F: FnMut(&Piece)>(
+        &self,
+        p: &Vector3<f64>,
+        k: &Vector3<f64>,
+        s: f64,
+        visit: &mut F,
+    ) -> Vector3<f64> {
+        let l = self.side;
+        if !(l > 0.0 && l.is_finite()) {
+            // An invalid side (the scene layer rejects it; `new` debug-asserts) would make
+            // `L/|k_j|` zero and the loop endless: fold nothing instead.
+            let end = p + k * s;
+            visit(&Piece {
+                start: *p,
+                end,
+                length: s,
+            });
+            return end;
+        }
+        let h = self.half();
+        let tol = MERGE_REL * l;
+        let mut cur = self.fold_point(p);
+        let mut next = [f64::INFINITY; 3];
+        let mut first = [f64::INFINITY; 3];
+        let mut step = [f64::INFINITY; 3];
+        let mut sgn = [0.0f64; 3];
+        let mut count = [0u64; 3];
+        let mut anchor_t = [0.0f64; 3];
+        let mut anchor_x = [cur.x, cur.y, cur.z];
+        for j in 0..3 {
+            let kj = k[j];
+            if kj > 0.0 {
+                sgn[j] = 1.0;
+                next[j] = (h - cur[j]) / kj;
+                step[j] = l / kj;
+            } else if kj < 0.0 {
+                sgn[j] = -1.0;
+                next[j] = (h + cur[j]) / -kj;
+                step[j] = l / -kj;
+            }
+            first[j] = next[j];
+        }
+        let mut t = 0.0f64;
+        loop {
+            let t_next = next[0].min(next[1]).min(next[2]);
+            // A NaN time (only from NaN input) ends the run instead of looping.
+            if t_next >= s || t_next.is_nan() {
+                let mut end = cur;
+                for j in 0..3 {
+                    end[j] = (anchor_x[j] + (s - anchor_t[j]) * k[j]).clamp(-h, h);
+                }
+                visit(&Piece {
+                    start: cur,
+                    end,
+                    length: s - t,
+                });
+                return end;
+            }
+            let lim = t_next + tol;
+            let mut end = cur;
+            let mut start = cur;
+            for j in 0..3 {
+                if next[j] <= lim {
+                    end[j] = sgn[j] * h;
+                    start[j] = -sgn[j] * h;
+                    anchor_t[j] = next[j];
+                    anchor_x[j] = -sgn[j] * h;
+                    count[j] += 1;
+                    // `step` is finite here: an axis crosses only if it has k_j ≠ 0 and a
+                    // finite first crossing, and then `first + n step` is finite or +∞.
+                    next[j] = first[j] + count[j] as f64 * step[j];
+                } else {
+                    let x = (anchor_x[j] + (t_next - anchor_t[j]) * k[j]).clamp(-h, h);
+                    end[j] = x;
+                    start[j] = x;
+                }
+            }
+            if t_next > t {
+                visit(&Piece {
+                    start: cur,
+                    end,
+                    length: t_next - t,
+                });
+            }
+            cur = start;
+            t = t_next;
+        }
+    }
+
+    /// The O(1) plan of an antipodal run: canonical start and the plan.
+    fn antipodal_plan(
+        &self,
+        p: &Vector3<f64>,
+        k: &Vector3<f64>,
+        s: f64,
+    ) -> (Vector3<f64>, AntipodalPlan) {
+        let h = self.half();
+        let start = self.fold_point(p);
+        let chord = self.chord(&start, k);
+        if s <= chord.t_fwd {
+            let end = clamp_box(&(start + k * s), h);
+            return (start, AntipodalPlan::Straight { end });
+        }
+        let c = chord.len;
+        if c.is_nan() || c <= CHORD_MIN_REL * self.side {
+            return (start, AntipodalPlan::Parked { chord });
+        }
+        let u = s - chord.t_fwd;
+        let two_c = 2.0 * c;
+        // fmod is exact: u = n·2c + r with r ∈ [0, 2c), so there is no drift however many
+        // pieces. A tail in (0, 2c] puts an end that falls on a chord end at the exit of the
+        // previous piece, like a crossing at exactly t = s in the periodic fold.
+        let mut tail = u % two_c;
+        if tail <= 0.0 || tail.is_nan() {
+            tail = two_c;
+        }
+        let pairs = ((u - tail) / two_c).round().max(0.0) as u64;
+        let end = if tail <= c {
+            clamp_box(&(k * tail - chord.exit), h)
+        } else {
+            clamp_box(&(chord.back + k * (tail - c)), h)
+        };
+        (
+            start,
+            AntipodalPlan::Folded {
+                chord,
+                pairs,
+                tail,
+                end,
+            },
+        )
+    }
+
+    fn antipodal_summary(&self, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> RunSummary {
+        let (start, plan) = self.antipodal_plan(p, k, s);
+        match plan {
+            AntipodalPlan::Straight { end } => RunSummary {
+                first_start: start,
+                end,
+                min_dist_sq: segment_min_dist_sq(&start, k, s),
+                pieces: 1,
+                first_len: s,
+            },
+            AntipodalPlan::Parked { chord } => RunSummary {
+                first_start: start,
+                end: chord.exit,
+                min_dist_sq: segment_min_dist_sq(&start, k, chord.t_fwd),
+                pieces: 1,
+                first_len: chord.t_fwd,
+            },
+            AntipodalPlan::Folded {
+                chord,
+                pairs,
+                tail,
+                end,
+            } => {
+                let c = chord.len;
+                let has_first = chord.t_fwd > 0.0;
+                // The pieces lie on two segments only, `−C` from −q1 and `C` from e0, so the
+                // closest approach is over the longest prefix of each that the run covers
+                // (|−x| = |x|, but evaluating at the actual piece starts keeps this equal to
+                // the minimum over the visited pieces to the last bit).
+                let mut m = if has_first {
+                    segment_min_dist_sq(&start, k, chord.t_fwd)
+                } else {
+                    f64::INFINITY
+                };
+                let minus_exit = -chord.exit;
+                let neg_len = if pairs >= 1 || tail > c { c } else { tail };
+                m = m.min(segment_min_dist_sq(&minus_exit, k, neg_len));
+                let pos_len = if pairs >= 1 {
+                    Some(c)
+                } else if tail > c {
+                    Some(tail - c)
+                } else {
+                    None
+                };
+                if let Some(len) = pos_len {
+                    m = m.min(segment_min_dist_sq(&chord.back, k, len));
+                }
+                let tail_pieces = if tail <= c { 1 } else { 2 };
+                let pieces = (has_first as u64)
+                    .saturating_add(pairs.saturating_mul(2))
+                    .saturating_add(tail_pieces);
+                let (first_start, first_len) = if has_first {
+                    (start, chord.t_fwd)
+                } else {
+                    (minus_exit, neg_len)
+                };
+                RunSummary {
+                    first_start,
+                    end,
+                    min_dist_sq: m,
+                    pieces,
+                    first_len,
+                }
+            }
+        }
+    }
+
+    fn fold_antipodal<F: FnMut(&Piece)>(
+        &self,
+        p: &Vector3<f64>,
+        k: &Vector3<f64>,
+        s: f64,
+        visit: &mut F,
+    ) -> Vector3<f64> {
+        let (start, plan) = self.antipodal_plan(p, k, s);
+        match plan {
+            AntipodalPlan::Straight { end } => {
+                visit(&Piece {
+                    start,
+                    end,
+                    length: s,
+                });
+                end
+            }
+            AntipodalPlan::Parked { chord } => {
+                visit(&Piece {
+                    start,
+                    end: chord.exit,
+                    length: chord.t_fwd,
+                });
+                chord.exit
+            }
+            AntipodalPlan::Folded {
+                chord,
+                pairs,
+                tail,
+                end,
+            } => {
+                let c = chord.len;
+                let (e0, q1) = (chord.back, chord.exit);
+                let neg = Piece {
+                    start: -q1,
+                    end: -e0,
+                    length: c,
+                };
+                let pos = Piece {
+                    start: e0,
+                    end: q1,
+                    length: c,
+                };
+                if chord.t_fwd > 0.0 {
+                    visit(&Piece {
+                        start,
+                        end: q1,
+                        length: chord.t_fwd,
+                    });
+                }
+                for _ in 0..pairs {
+                    visit(&neg);
+                    visit(&pos);
+                }
+                if tail <= c {
+                    visit(&Piece {
+                        start: -q1,
+                        end,
+                        length: tail,
+                    });
+                } else {
+                    visit(&neg);
+                    visit(&Piece {
+                        start: e0,
+                        end,
+                        length: tail - c,
+                    });
+                }
+                end
+            }
+        }
+    }
+}
+
+/// `x` wrapped into `[−L/2, L/2)` by one rounding-safe shift.
+#[inline]
+fn wrap(x: f64, l: f64) -> f64 {
+    let h = 0.5 * l;
+    let mut y = x - l * ((x + h) / l).floor();
+    // The floor can be off by one when x + h rounds across a multiple of L.
+    if y >= h {
+        y -= l;
+    } else if y < -h {
+        y += l;
+    }
+    y
+}
+
+/// Run lengths that are negative, NaN or infinite are treated as zero (see the module docs).
+#[inline]
+fn sanitize_len(s: f64) -> f64 {
+    debug_assert!(s >= 0.0 && s.is_finite(), "run length {s}");
+    if s > 0.0 && s.is_finite() {
+        s
+    } else {
+        0.0
+    }
 }

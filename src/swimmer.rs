@@ -148,21 +148,39 @@ pub fn open01<R: Rng + ?Sized>(rng: &mut R) -> f64 {
     1.0 - rng.random::<f64>()
 }
 
-/// A direction uniform on the unit sphere (Archimedes: `z` uniform on [−1, 1]).
+/// A direction uniform on the unit sphere (Marsaglia 1972: a point uniform in the unit disk,
+/// mapped onto the sphere; no trigonometric calls, 4/π pairs of draws on average).
 #[inline]
 pub fn unit_vector<R: Rng + ?Sized>(rng: &mut R) -> Vector3<f64> {
-    let z: f64 = 2.0 * rng.random::<f64>() - 1.0;
-    let phi = std::f64::consts::TAU * rng.random::<f64>();
-    let rho = (1.0 - z * z).max(0.0).sqrt();
-    let (s, c) = phi.sin_cos();
-    Vector3::new(rho * c, rho * s, z)
+    loop {
+        let x1 = 2.0 * rng.random::<f64>() - 1.0;
+        let x2 = 2.0 * rng.random::<f64>() - 1.0;
+        let s = x1 * x1 + x2 * x2;
+        if s < 1.0 {
+            let f = 2.0 * (1.0 - s).sqrt();
+            return Vector3::new(x1 * f, x2 * f, 1.0 - 2.0 * s);
+        }
+    }
+}
+
+/// `(cos φ, sin φ)` for an azimuth `φ` uniform on [0, 2π): a point uniform in the unit disk,
+/// doubled in angle (`(x² − y², 2xy)/r²`), so no trigonometric calls.
+#[inline]
+pub fn unit_circle<R: Rng + ?Sized>(rng: &mut R) -> (f64, f64) {
+    loop {
+        let x = 2.0 * rng.random::<f64>() - 1.0;
+        let y = 2.0 * rng.random::<f64>() - 1.0;
+        let r2 = x * x + y * y;
+        if r2 < 1.0 && r2 > 1e-300 {
+            return ((x * x - y * y) / r2, 2.0 * x * y / r2);
+        }
+    }
 }
 
 /// A unit vector at polar cosine `c` from unit `k`, with a uniform azimuth.
 pub fn rotate_about<R: Rng + ?Sized>(k: &Vector3<f64>, c: f64, rng: &mut R) -> Vector3<f64> {
     let (e1, e2) = orthonormal_pair(k);
-    let phi = std::f64::consts::TAU * rng.random::<f64>();
-    let (s, co) = phi.sin_cos();
+    let (co, s) = unit_circle(rng);
     let rho = (1.0 - c * c).max(0.0).sqrt();
     let v = k * c + (e1 * co + e2 * s) * rho;
     v / v.norm()
@@ -246,6 +264,31 @@ mod tests {
                 t.mean()
             );
         }
+    }
+
+    #[test]
+    fn unit_vectors_are_uniform() {
+        // Each coordinate of a uniform direction is uniform on [−1, 1]: mean 0, variance 1/3;
+        // and the azimuth helper gives ⟨cos φ⟩ = ⟨sin φ⟩ = 0, ⟨cos² φ⟩ = 1/2.
+        let mut rng = stream(8, Purpose::SelfCheck, 0);
+        let mut m = [crate::stats::Tally::default(); 3];
+        let mut q = [crate::stats::Tally::default(); 3];
+        let mut c2 = crate::stats::Tally::default();
+        for _ in 0..200_000 {
+            let v = unit_vector(&mut rng);
+            assert!((v.norm() - 1.0).abs() < 1e-12);
+            for i in 0..3 {
+                m[i].push(v[i]);
+                q[i].push(v[i] * v[i]);
+            }
+            let (c, _) = unit_circle(&mut rng);
+            c2.push(c * c);
+        }
+        for i in 0..3 {
+            assert!(m[i].mean().abs() < 4.0 * m[i].stderr());
+            assert!((q[i].mean() - 1.0 / 3.0).abs() < 4.0 * q[i].stderr());
+        }
+        assert!((c2.mean() - 0.5).abs() < 4.0 * c2.stderr());
     }
 
     #[test]

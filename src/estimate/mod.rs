@@ -1,1 +1,6 @@
-//! Fast estimators. PENDING.
+//! Fast, time-free estimators. [`drr`]: the tracer diffusivity due to swimmer reorientations,
+//! single-run and long-time (with run–run correlations), by importance-sampled Monte Carlo over
+//! run geometries. [`scan`]: sweeps of `D/D_bulk` against `λ/L`.
+
+pub mod drr;
+pub mod scan;

@@ -28,8 +28,9 @@ use nalgebra::Vector3;
 
 /// Radii below this (relative to the run's length scale) are treated as the tracer itself:
 /// `A_k(0) := 0`, so a run end exactly at the tracer never emits NaN or inf. Such a run is a
-/// near pass that the caller excludes or integrates separately.
-const R_ZERO: f64 = 1e-300;
+/// near pass that the caller excludes or integrates separately. (1e-150, not smaller: the
+/// checks compare `|p|²` with `R_ZERO²`, which must not underflow to zero.)
+const R_ZERO: f64 = 1e-150;
 
 /// Inside `[SCALE_LO, SCALE_HI]` the closed form cannot overflow (it forms `r⁶`), so the
 /// rescaling path is skipped.
@@ -48,12 +49,12 @@ pub fn stresslet_velocity(p: &Vector3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
     }
     let r = r2.sqrt();
     let c = -k.dot(p) / r;
-    // r̂ = −p/r
-    p * (-(3.0 * c * c - 1.0) / (r2 * r))
+    // r̂ = −p/r; divide by r and r² separately so that r³ cannot underflow to zero.
+    (p / r) * (-(3.0 * c * c - 1.0) / r2)
 }
 
 /// `A_k(p) = (k + p̂ (k·p̂)) / |p|`, the Oseen tensor contracted with `k`. Units: 1/length.
-/// Even in `p`. Returns zero for `|p| < 1e-300` (see [`R_ZERO`]).
+/// Even in `p`. Returns zero for `|p| < 1e-150` (see [`R_ZERO`]).
 #[inline]
 pub fn a_k(p: &Vector3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
     let r2 = p.norm_squared();

@@ -3,4 +3,5 @@
 
 pub mod far_field;
 pub mod quadrature;
+pub mod selfcheck;
 pub mod squirmer;

@@ -151,3 +151,31 @@ pub struct RunSettings {
     /// Worker threads; 0 = all cores (default 0).
     pub threads: usize,
 }
+
+pub use validate::validate;
+
+/// Read and validate the scene file at `path`. Errors name the path as given.
+pub fn load(path: impl AsRef<std::path::Path>) -> Result<Scene, SceneError> {
+    let path = path.as_ref();
+    let label = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| SceneError::Io {
+        file: label.clone(),
+        os_error: e,
+    })?;
+    parse_str(&text, &label)
+}
+
+/// Parse and validate scene text; `file_label` names the source in error messages.
+pub fn parse_str(text: &str, file_label: &str) -> Result<Scene, SceneError> {
+    validate::validate(raw::parse_raw(text, file_label)?, file_label)
+}
+
+/// The resolved `scene` as schema-v1 TOML, every default written out (seed included), under a
+/// comment header naming `stir_version`. It parses back to an equal `Scene`.
+pub fn to_toml(scene: &Scene, stir_version: &str) -> String {
+    format!(
+        "# Resolved scene written by stir {stir_version} (all defaults filled in).\n\
+         # Re-run it with: stir run <this file>\n\n{}",
+        validate::unvalidate(scene).to_toml_string()
+    )
+}

@@ -1,0 +1,121 @@
+//! Event-engine throughput: tracer–run far-field evaluations per second.
+//!
+//! - `event_loop/periodic_λL=0.2`: one realization dominated by the per-event tracer loop
+//!   (1024 tracers, 64 swimmers, λ/L = 0.2, ε = a, two output times), one thread.
+//! - `realization/...`: a small whole realization with 16 output times, periodic and antipodal.
+//! - `two_threads/periodic_λL=0.2`: four realizations of the event-loop case on a 2-thread pool
+//!   (the target: ≥ 2×10⁸ evaluations/s on 2 cores).
+//! - `kernel_alone`: `far_field::run_displacement` over 4096 stored positions, for scale.
+//!
+//! `Throughput::Elements` is the engine's own `pair_evaluations` counter, so the reported
+//! elements/s are evaluations/s.
+
+use std::hint::black_box;
+
+use criterion::{criterion_group, criterion_main, Criterion, Throughput};
+use nalgebra::Vector3;
+use rand::RngExt;
+use stir::domain::Domain;
+use stir::engine::state::{simulate, Plan};
+use stir::engine::{plan_from_scene, run_msd};
+use stir::scene::{
+    Effects, FarField, Measures, MsdMeasure, RunSettings, Scene, Suspension, SuspensionKey,
+};
+use stir::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
+
+fn scene(domain: Domain, n: u64, t: u64, lambda: f64, duration: f64, m: usize, r: u64) -> Scene {
+    let side = domain.side().unwrap();
+    Scene {
+        name: "bench".into(),
+        swimmer: SwimmerParams {
+            radius: 1.0,
+            speed: 1.0,
+            beta: 2.0,
+        },
+        run_law: RunLaw::Fixed(lambda),
+        tumble: TumbleLaw::Uniform,
+        domain,
+        suspension: Suspension {
+            density: n as f64 / side.powi(3),
+            swimmers: Some(n),
+            given: SuspensionKey::Swimmers,
+        },
+        tracers: t,
+        effects: Effects {
+            far_field: Some(FarField { exclusion: 1.0 }),
+            thermal: None,
+        },
+        measures: Measures {
+            drr: None,
+            msd: Some(MsdMeasure {
+                duration,
+                realizations: r,
+                times: (1..=m).map(|i| duration * i as f64 / m as f64).collect(),
+                fit: None,
+            }),
+        },
+        settings: RunSettings {
+            seed: 1,
+            threads: 1,
+        },
+    }
+}
+
+fn bench_plan(c: &mut Criterion, group: &str, name: &str, plan: &Plan) {
+    let evals = simulate(plan, 0).counters.pair_evaluations;
+    let mut g = c.benchmark_group(group);
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(evals));
+    g.bench_function(name, |b| b.iter(|| black_box(simulate(black_box(plan), 0))));
+    g.finish();
+}
+
+fn engine(c: &mut Criterion) {
+    // λ/L = 0.2, L = 100: runs of 20, 64 swimmers × 1024 tracers, 10 runs per swimmer.
+    let loop_scene = scene(Domain::periodic(100.0), 64, 1024, 20.0, 200.0, 2, 4);
+    let plan = plan_from_scene(&loop_scene, 1).unwrap();
+    bench_plan(c, "event_loop", "periodic_λL=0.2", &plan);
+
+    for (label, domain) in [
+        ("periodic_λL=0.05", Domain::periodic(100.0)),
+        ("antipodal_λL=0.05", Domain::antipodal(100.0)),
+    ] {
+        let s = scene(domain, 128, 256, 5.0, 100.0, 16, 1);
+        let plan = plan_from_scene(&s, 1).unwrap();
+        bench_plan(c, "realization", label, &plan);
+    }
+
+    let evals = run_msd(&loop_scene, 1, 2, true)
+        .unwrap()
+        .counters
+        .pair_evaluations;
+    let mut g = c.benchmark_group("two_threads");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(evals));
+    g.bench_function("periodic_λL=0.2", |b| {
+        b.iter(|| black_box(run_msd(black_box(&loop_scene), 1, 2, true).unwrap()))
+    });
+    g.finish();
+
+    let mut rng = stir::rng::stream(1, stir::rng::Purpose::SelfCheck, 0);
+    let ps: Vec<Vector3<f64>> = (0..4096)
+        .map(|_| Vector3::new(rng.random(), rng.random(), rng.random()) * 100.0)
+        .map(|p: Vector3<f64>| p.add_scalar(-50.0))
+        .collect();
+    let k = stir::swimmer::unit_vector(&mut rng);
+    let mut g = c.benchmark_group("kernel_alone");
+    g.throughput(Throughput::Elements(ps.len() as u64));
+    g.bench_function("run_displacement_s=20", |b| {
+        b.iter(|| {
+            let mut acc = Vector3::zeros();
+            for p in &ps {
+                acc += stir::kernel::far_field::run_displacement(black_box(p), &k, 20.0);
+            }
+            acc
+        })
+    });
+    g.finish();
+}
+
+criterion_group!(benches, engine);
+criterion_main!(benches);

@@ -1,0 +1,480 @@
+//! The fast `D_rr` estimator: importance-sampled Monte Carlo over run geometries.
+//!
+//! # What is estimated
+//! For a swimmer suspension of number density `n`, runs of mean duration `τ̄ = λ̄/V`:
+//! - single-run value (the paper's): `D₁ = (n / 6τ̄) ∫ E_k |Δ|² d³r`;
+//! - long-time value over a stationary chain of runs of one swimmer:
+//!   `D = (n / 6τ̄) ∫ E[ |Δ₀|² + 2 Σ_{l=1..m} Δ₀·Δ_l ] d³r`,
+//!   the Green–Kubo sum of run–run correlations truncated at `m` lags ([`ChainLength`]).
+//!
+//! `Δ_l` is the far-field displacement ([`crate::run::run_effect`], folded by the domain) of
+//! run `l`, zeroed when that run's folded path passes within the exclusion radius `ε` of the
+//! tracer (decided per whole run). `r` is the start of run 0 relative to the tracer, over the box
+//! (or all space).
+//!
+//! # Why importance sampling
+//! `|Δ|²` diverges like `1/ρ²` at each run end (`ρ` = distance from the end to the tracer), so
+//! with uniformly drawn starts `E[(|Δ|²/q)²] = ∫ ρ⁻⁴ ρ² dρ` diverges: infinite variance, and error
+//! bars that mean nothing. We draw the start from a mixture (multiple importance sampling with
+//! the balance heuristic, weight `1/q_mix`):
+//! - `uniform` in the cube (box domains only), weight `w_u`;
+//! - `start`: the start of run 0 at `ρ û` from the tracer, `û` uniform, `ρ` from the radial law
+//!   `g(ρ) = R/(ρ+R)²` truncated at `ρ_max` (`L/2` in a box, ∞ in open space), so the 3-D
+//!   density is `q(ρ) = g(ρ) / (4πρ² G(ρ_max))`, `∝ 1/(Rρ²)` near the tracer and `∝ R/ρ⁴` far away;
+//! - `end`: the same law for the end of run 0; the start is found by folding the run backwards
+//!   (folding preserves volume, so the start's density is `q(|end|)`).
+//!
+//! With `R ≈ λ̄` this density tracks `|Δ|²` both near the ends (`1/ρ²`) and in the far field
+//! (`λ²/ρ⁴`), so `|Δ|²/q_mix` is bounded: finite variance, and a relative error per sample that
+//! does not grow as `λ/L → 0`. Products `Δ₀·Δ_l` with `l ≥ 2` have only integrable `1/ρ`
+//! singularities, and `Δ₀·Δ₁` shares run 0's end, which the `end` component covers.
+//!
+//! # Reproducibility
+//! Samples come in blocks of [`BLOCK`], block `b` drawing from
+//! `rng::stream(seed, Purpose::DrrBlock, b)`. Blocks run in parallel and are merged in index
+//! order, so results are bit-identical for any thread count. With a relative-error target,
+//! blocks are run in rounds whose sizes depend only on the results so far.
+
+use std::time::Instant;
+
+use nalgebra::Vector3;
+use rand::{Rng, RngExt};
+use rayon::prelude::*;
+
+use crate::domain::{Boundary, Domain};
+use crate::rng::{stream, Purpose};
+use crate::run::run_effect;
+use crate::scene::{ChainLength, DrrStop, Scene};
+use crate::stats::{Estimate, PairTally, Tally};
+use crate::swimmer::{unit_vector, RunLaw, SwimmerParams, TumbleLaw};
+
+/// Samples per block (one random stream each).
+pub const BLOCK: u64 = 1 << 14;
+
+/// Lags the automatic chain length adds in a box (see [`DrrConfig::lags`]).
+pub const BOX_LAGS: u32 = 16;
+
+/// Most lags the automatic chain length will choose.
+pub const MAX_AUTO_LAGS: u32 = 64;
+
+/// Everything the estimator needs, resolved.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrrConfig {
+    /// Swimmer `(a, V, β)`.
+    pub swimmer: SwimmerParams,
+    /// Run-length law (fixed or exponential; infinite runs have no reorientation diffusivity).
+    pub run_law: RunLaw,
+    /// Tumble law.
+    pub tumble: TumbleLaw,
+    /// Domain.
+    pub domain: Domain,
+    /// Swimmer number density `n` (1/length³).
+    pub density: f64,
+    /// Exclusion radius `ε` (length, ≥ 0).
+    pub exclusion: f64,
+    /// Stopping rule.
+    pub stop: DrrStop,
+    /// Lags of run–run correlation in the long-time value.
+    pub chain: ChainLength,
+    /// Master seed.
+    pub seed: u64,
+    /// Worker threads (0 = all cores).
+    pub threads: usize,
+}
+
+/// Why a configuration cannot be estimated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DrrError {
+    /// The scene has no `[measure.drr]`.
+    #[error("the scene has no [measure.drr] table")]
+    NoMeasure,
+    /// `measure.drr` needs the far field.
+    #[error("measure.drr estimates the far-field diffusivity: add effects.far_field (e.g. far_field = {{ exclusion = 1.0 }})")]
+    NoFarField,
+    /// Infinite runs.
+    #[error("swimmer.run.law = \"infinite\": straight swimmers never reorient, so D_rr is not defined; use measure.msd")]
+    InfiniteRuns,
+}
+
+impl DrrConfig {
+    /// Build from a validated scene with a `[measure.drr]` table.
+    pub fn from_scene(scene: &Scene) -> Result<DrrConfig, DrrError> {
+        let m = scene.measures.drr.ok_or(DrrError::NoMeasure)?;
+        let ff = scene.effects.far_field.ok_or(DrrError::NoFarField)?;
+        if matches!(scene.run_law, RunLaw::Infinite) {
+            return Err(DrrError::InfiniteRuns);
+        }
+        Ok(DrrConfig {
+            swimmer: scene.swimmer,
+            run_law: scene.run_law,
+            tumble: scene.tumble,
+            domain: scene.domain,
+            density: scene.suspension.density,
+            exclusion: ff.exclusion,
+            stop: m.stop,
+            chain: m.chain,
+            seed: scene.settings.seed,
+            threads: scene.settings.threads,
+        })
+    }
+
+    /// Number of correlation lags used: as given, or chosen automatically.
+    ///
+    /// Automatic rule: a tumble law with mean cosine `g` keeps memory over `l` runs like `|g|^l`;
+    /// we keep lags until `|g|^l < 1e-4` (at most [`MAX_AUTO_LAGS`]). In a box, positions and
+    /// the box fold correlate consecutive runs even for uniform tumbles. Measured at
+    /// `λ/L = 0.8` they alternate in sign and shrink by a factor ≈ 0.45 per lag (antipodal;
+    /// faster for periodic), so a box adds [`BOX_LAGS`] lags, which leaves a tail below 1e-5
+    /// of `D_bulk` (checked by `tests/drr.rs::chain_length_is_converged`). Uniform tumbles in open space are uncorrelated (the Oseen field is
+    /// transverse, the mean of the next run's displacement longitudinal), so 0 lags there.
+    pub fn lags(&self) -> u32 {
+        match self.chain {
+            ChainLength::Lags(m) => m,
+            ChainLength::Auto => {
+                let g = self.tumble.mean_cosine().abs();
+                let tumble_lags = if g < 1e-12 {
+                    0
+                } else if g >= 1.0 {
+                    MAX_AUTO_LAGS
+                } else {
+                    ((1e-4f64).ln() / g.ln()).ceil().max(1.0) as u32
+                };
+                let box_lags = if matches!(self.domain.boundary(), Boundary::Unbounded) {
+                    0
+                } else {
+                    BOX_LAGS
+                };
+                (tumble_lags + box_lags).min(MAX_AUTO_LAGS)
+            }
+        }
+    }
+}
+
+/// Result of a `D_rr` estimate, with its cost.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DrrResult {
+    /// Long-time diffusivity `D` (length²/time).
+    pub d: Estimate,
+    /// Bulk value `D_bulk = (4π/3)(κ/V)² n V`.
+    pub d_bulk: f64,
+    /// `D / D_bulk`.
+    pub ratio: Estimate,
+    /// Single-run value `D₁ / D_bulk`.
+    pub single_run_ratio: Estimate,
+    /// Correlation correction `(D − D₁)/D_bulk`, with the standard error of the difference.
+    pub correlation_ratio: Estimate,
+    /// Per-lag contributions `2 (n/6τ̄) ∫E[Δ₀·Δ_l] / D_bulk`, `l = 1..m`.
+    pub lag_ratios: Vec<Estimate>,
+    /// Lags used.
+    pub chain: u32,
+    /// Sampled chains.
+    pub samples: u64,
+    /// Sampled runs (`samples × M`, [`chain_runs`]).
+    pub runs: u64,
+    /// Runs excluded by `ε`.
+    pub excluded_runs: u64,
+    /// Wall time (s).
+    pub wall_s: f64,
+}
+
+impl DrrResult {
+    /// Sampled runs per second of wall time.
+    pub fn runs_per_s(&self) -> f64 {
+        if self.wall_s > 0.0 {
+            self.runs as f64 / self.wall_s
+        } else {
+            0.0
+        }
+    }
+}
+
+/// The proposal mixture for the start of run 0 (see the module docs).
+#[derive(Debug, Clone, Copy)]
+struct Proposal {
+    /// Mixture weights (uniform, start, end); sum to 1.
+    w_uniform: f64,
+    w_ends: f64,
+    /// Radial scale `R` (length).
+    scale: f64,
+    /// Truncation `ρ_max` (length; ∞ in open space).
+    rho_max: f64,
+    /// `G(ρ_max) = ρ_max/(ρ_max + R)`, the mass of the untruncated law below `ρ_max`.
+    g_max: f64,
+    /// `1 / V_box` (0 in open space).
+    inv_volume: f64,
+}
+
+impl Proposal {
+    fn new(domain: Domain, mean_run: f64) -> Proposal {
+        let (rho_max, inv_volume, w_uniform) = match domain.side() {
+            None => (f64::INFINITY, 0.0, 0.0),
+            Some(l) => (0.5 * l, 1.0 / (l * l * l), 0.2),
+        };
+        let scale = mean_run.min(rho_max).max(f64::MIN_POSITIVE);
+        let g_max = if rho_max.is_finite() {
+            rho_max / (rho_max + scale)
+        } else {
+            1.0
+        };
+        Proposal {
+            w_uniform,
+            w_ends: 0.5 * (1.0 - w_uniform),
+            scale,
+            rho_max,
+            g_max,
+            inv_volume,
+        }
+    }
+
+    /// A point at distance `ρ ~ g` truncated at `ρ_max`, uniform direction.
+    #[inline]
+    fn sample_radial<R: Rng + ?Sized>(&self, rng: &mut R) -> Vector3<f64> {
+        let v = rng.random::<f64>() * self.g_max;
+        // ρ/(ρ+R) = v  ⇒  ρ = R v/(1 − v); v < G(ρ_max) < 1 keeps ρ < ρ_max (clamped for rounding).
+        let rho = (self.scale * v / (1.0 - v)).min(self.rho_max);
+        unit_vector(rng) * rho
+    }
+
+    /// 3-D density of the radial component at distance `ρ` (1/length³).
+    #[inline]
+    fn radial_density(&self, rho2: f64) -> f64 {
+        let rho = rho2.sqrt();
+        if rho > self.rho_max {
+            return 0.0;
+        }
+        let r = self.scale;
+        // g(ρ)/(4πρ² G) with g = R/(ρ+R)²; written to stay finite for ρ → 0 by the caller's use of
+        // 1/q (we return +∞ only at ρ = 0 exactly, where the weight 1/q = 0 is the right limit).
+        r / ((rho + r) * (rho + r) * 4.0 * std::f64::consts::PI * rho2 * self.g_max)
+    }
+}
+
+/// Per-block sums.
+#[derive(Debug, Clone, Default)]
+struct BlockTally {
+    /// (long-time integrand, single-run integrand), jointly.
+    pair: PairTally,
+    /// Per-lag integrands `2 Δ₀·Δ_l / q`.
+    lags: Vec<Tally>,
+    excluded: u64,
+}
+
+impl BlockTally {
+    fn merge(&mut self, o: &BlockTally) {
+        self.pair.merge(&o.pair);
+        if self.lags.len() < o.lags.len() {
+            self.lags.resize(o.lags.len(), Tally::default());
+        }
+        for (a, b) in self.lags.iter_mut().zip(&o.lags) {
+            a.merge(b);
+        }
+        self.excluded += o.excluded;
+    }
+}
+
+/// Runs per sampled chain for `lags` correlation lags: `M = 2m` (at least 1), so every lag
+/// `l ≤ m` is seen at least `M − m ≥ m` times per chain.
+pub fn chain_runs(lags: u32) -> usize {
+    (2 * lags as usize).max(1)
+}
+
+/// Reusable per-block buffers for one chain.
+struct ChainBuf {
+    k: Vec<Vector3<f64>>,
+    s: Vec<f64>,
+    x: Vec<Vector3<f64>>,
+    d: Vec<Vector3<f64>>,
+}
+
+/// Run one block of `n` sampled chains from stream `block`.
+///
+/// One sample is a stationary chain of `M` runs ([`chain_runs`]) with vertices `x_0..x_M`
+/// (run ends, relative to the tracer). The tracer's position relative to the chain is drawn
+/// from the mixture of a uniform component and radial components around *every* vertex
+/// (choose a vertex, place it, fold the chain backwards to find `x_0`), so the `1/ρ`
+/// singularity of every run end is covered. The sample's integrands are
+/// `C₀ = (1/M) Σ_j |Δ_j|² / q` and `C_l = (1/(M−l)) Σ_j Δ_j·Δ_{j+l} / q`, each unbiased for its
+/// run–run correlation integral by stationarity.
+fn run_block(cfg: &DrrConfig, prop: &Proposal, lags: u32, block: u64, n: u64) -> BlockTally {
+    let mut rng = stream(cfg.seed, Purpose::DrrBlock, block);
+    let eps2 = cfg.exclusion * cfg.exclusion;
+    let domain = &cfg.domain;
+    let m = chain_runs(lags);
+    let mut t = BlockTally {
+        lags: vec![Tally::default(); lags as usize],
+        ..Default::default()
+    };
+    let mut b = ChainBuf {
+        k: vec![Vector3::zeros(); m],
+        s: vec![0.0; m],
+        x: vec![Vector3::zeros(); m + 1],
+        d: vec![Vector3::zeros(); m],
+    };
+    let w_vertex = prop.w_ends * 2.0 / (m as f64 + 1.0);
+    for _ in 0..n {
+        // The chain's directions and lengths: run 0 isotropic (the stationary law of every
+        // tumble law here), then the tumble law.
+        b.k[0] = unit_vector(&mut rng);
+        b.s[0] = cfg.run_law.sample(&mut rng);
+        for j in 1..m {
+            b.k[j] = cfg.tumble.tumble(&b.k[j - 1], &mut rng);
+            b.s[j] = cfg.run_law.sample(&mut rng);
+        }
+        // Place the chain.
+        let u: f64 = rng.random();
+        let x0 = if u < prop.w_uniform {
+            let h = domain.half();
+            Vector3::new(
+                h * (2.0 * rng.random::<f64>() - 1.0),
+                h * (2.0 * rng.random::<f64>() - 1.0),
+                h * (2.0 * rng.random::<f64>() - 1.0),
+            )
+        } else {
+            let v = ((u - prop.w_uniform) / (1.0 - prop.w_uniform) * (m + 1) as f64) as usize;
+            let mut x = prop.sample_radial(&mut rng);
+            for j in (0..v.min(m)).rev() {
+                x = domain.run_end(&x, &(-b.k[j]), b.s[j]);
+            }
+            x
+        };
+        b.x[0] = x0;
+        let mut q =
+            prop.w_uniform * prop.inv_volume + w_vertex * prop.radial_density(x0.norm_squared());
+        for j in 0..m {
+            let e = run_effect(domain, &b.x[j], &b.k[j], b.s[j]);
+            b.x[j + 1] = e.end;
+            q += w_vertex * prop.radial_density(e.end.norm_squared());
+            b.d[j] = if e.min_dist_sq < eps2 {
+                t.excluded += 1;
+                Vector3::zeros()
+            } else {
+                e.delta
+            };
+        }
+        // 1/q → 0 where q → ∞ (a run end exactly at the tracer): the right limit of Δ²/q,
+        // since Δ² grows only like 1/ρ² there while q grows like 1/ρ².
+        let w = if q.is_finite() { 1.0 / q } else { 0.0 };
+        let c0 = b.d.iter().map(|d| d.norm_squared()).sum::<f64>() / m as f64;
+        let single = finite_or_zero(c0 * w);
+        let mut long = single;
+        for l in 1..=lags as usize {
+            let cl = (0..m - l).map(|j| b.d[j].dot(&b.d[j + l])).sum::<f64>() / (m - l) as f64;
+            let c = finite_or_zero(2.0 * cl * w);
+            t.lags[l - 1].push(c);
+            long += c;
+        }
+        t.pair.push(long, single);
+    }
+    t
+}
+
+#[inline]
+fn finite_or_zero(x: f64) -> f64 {
+    if x.is_finite() {
+        x
+    } else {
+        0.0
+    }
+}
+
+/// Run the estimator.
+pub fn estimate_drr(cfg: &DrrConfig) -> DrrResult {
+    let start = Instant::now();
+    let lags = cfg.lags();
+    let prop = Proposal::new(cfg.domain, cfg.run_law.mean());
+    let run_blocks = |first: u64, count: u64, total: u64| -> BlockTally {
+        let parts: Vec<BlockTally> = (first..first + count)
+            .into_par_iter()
+            .map(|b| {
+                let n = (total - b * BLOCK).min(BLOCK);
+                run_block(cfg, &prop, lags, b, n)
+            })
+            .collect();
+        let mut acc = BlockTally::default();
+        for p in &parts {
+            acc.merge(p);
+        }
+        acc
+    };
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(cfg.threads)
+        .build()
+        .expect("thread pool");
+    let tally = pool.install(|| match cfg.stop {
+        DrrStop::Samples(n) => {
+            let blocks = n.div_ceil(BLOCK);
+            run_blocks(0, blocks, n)
+        }
+        DrrStop::RelError {
+            target,
+            max_samples,
+        } => {
+            let max_blocks = max_samples.div_ceil(BLOCK).max(1);
+            let mut acc = BlockTally::default();
+            let mut done = 0u64;
+            // Rounds of 8, 8, 16, 32, ... blocks, capped: the sequence depends only on the
+            // results, never on the thread count.
+            let mut round = 8u64;
+            while done < max_blocks {
+                let count = round.min(max_blocks - done);
+                let part = run_blocks(done, count, max_samples.max(BLOCK * max_blocks));
+                acc.merge(&part);
+                done += count;
+                let m = acc.pair.x.mean();
+                let se = acc.pair.x.stderr();
+                if m != 0.0 && se.is_finite() && se <= target * m.abs() {
+                    break;
+                }
+                // Double the total each round.
+                round = done.min(max_blocks - done).max(1);
+            }
+            acc
+        }
+    });
+    finish(cfg, lags, tally, start.elapsed().as_secs_f64())
+}
+
+fn finish(cfg: &DrrConfig, lags: u32, t: BlockTally, wall_s: f64) -> DrrResult {
+    let kv = cfg.swimmer.kappa_over_v();
+    let tau = cfg.run_law.mean() / cfg.swimmer.speed;
+    // D = (n / 6τ̄) (κ/V)² ∫ E[...] d³r
+    let c = cfg.density / (6.0 * tau) * kv * kv;
+    let d_bulk = cfg.swimmer.d_bulk(cfg.density);
+    let est = |x: &Tally| Estimate {
+        value: x.mean(),
+        stderr: x.stderr(),
+    };
+    let d = est(&t.pair.x).scaled(c);
+    let d1 = est(&t.pair.y).scaled(c);
+    let corr = Estimate {
+        value: t.pair.x.mean() - t.pair.y.mean(),
+        stderr: t.pair.diff_stderr(),
+    }
+    .scaled(c);
+    // D_bulk = 0 when β = 0 or n = 0: then D = 0 exactly and the ratio is reported as 0 ± 0
+    // rather than NaN.
+    let ratio_of = |e: Estimate| {
+        if d_bulk > 0.0 {
+            e.scaled(1.0 / d_bulk)
+        } else {
+            Estimate {
+                value: 0.0,
+                stderr: 0.0,
+            }
+        }
+    };
+    let samples = t.pair.x.n;
+    DrrResult {
+        d,
+        d_bulk,
+        ratio: ratio_of(d),
+        single_run_ratio: ratio_of(d1),
+        correlation_ratio: ratio_of(corr),
+        lag_ratios: t.lags.iter().map(|l| ratio_of(est(l).scaled(c))).collect(),
+        chain: lags,
+        samples,
+        runs: samples * chain_runs(lags) as u64,
+        excluded_runs: t.excluded,
+        wall_s,
+    }
+}

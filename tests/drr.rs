@@ -1,0 +1,385 @@
+//! Tests of the fast D_rr estimator against exact values, an independent quadrature, known
+//! limits and its own reported standard errors. Sizes and references: tests/data/drr.toml.
+
+use nalgebra::Vector3;
+use serde::Deserialize;
+use stir::domain::Domain;
+use stir::estimate::drr::{estimate_drr, DrrConfig, DrrResult};
+use stir::kernel::quadrature::{integrate, QuadOptions};
+use stir::scene::{ChainLength, DrrStop};
+use stir::stats::student_t_quantile;
+use stir::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
+
+#[derive(Deserialize)]
+struct Reference {
+    bulk_ratio: f64,
+    z_max: f64,
+    coverage_seeds: u64,
+    coverage_samples: u64,
+    coverage_lo: f64,
+    coverage_hi: f64,
+    exclusion_lambdas: Vec<f64>,
+}
+
+fn reference() -> Reference {
+    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/drr.toml"))
+        .expect("tests/data/drr.toml");
+    toml::from_str(&text).expect("valid reference file")
+}
+
+fn config(domain: Domain, lambda: f64, exclusion: f64, samples: u64, seed: u64) -> DrrConfig {
+    DrrConfig {
+        swimmer: SwimmerParams {
+            radius: 1.0,
+            speed: 1.0,
+            beta: 2.0,
+        },
+        run_law: RunLaw::Fixed(lambda),
+        tumble: TumbleLaw::Uniform,
+        domain,
+        density: 1e-6,
+        exclusion,
+        stop: DrrStop::Samples(samples),
+        chain: ChainLength::Lags(0),
+        seed,
+        threads: 0,
+    }
+}
+
+fn z(r: &DrrResult, exact: f64) -> f64 {
+    (r.ratio.value - exact) / r.ratio.stderr
+}
+
+fn assert_finite(r: &DrrResult) {
+    for x in [
+        r.d.value,
+        r.ratio.value,
+        r.single_run_ratio.value,
+        r.correlation_ratio.value,
+        r.d_bulk,
+        r.wall_s,
+    ] {
+        assert!(x.is_finite(), "non-finite output in {r:?}");
+    }
+}
+
+#[test]
+fn bulk_ratio_is_one_in_open_space_without_exclusion() {
+    let re = reference();
+    let r = estimate_drr(&config(Domain::unbounded(), 100.0, 0.0, 4_000_000, 11));
+    assert!(z(&r, re.bulk_ratio).abs() < re.z_max, "{r:?}");
+    // The error bar is small enough to mean something: ≤ 1e-3 at 4e6 samples.
+    assert!(r.ratio.stderr < 1e-3, "{r:?}");
+}
+
+#[test]
+fn exponential_runs_give_the_same_bulk_ratio() {
+    let re = reference();
+    let mut c = config(Domain::unbounded(), 50.0, 0.0, 4_000_000, 12);
+    c.run_law = RunLaw::Exponential(50.0);
+    let r = estimate_drr(&c);
+    assert!(z(&r, re.bulk_ratio).abs() < re.z_max, "{r:?}");
+}
+
+#[test]
+fn error_bars_cover_the_exact_value_95_percent_of_the_time() {
+    let re = reference();
+    let t = student_t_quantile(0.05, (re.coverage_samples - 1) as f64);
+    let mut covered = 0u64;
+    for seed in 0..re.coverage_seeds {
+        let mut c = config(
+            Domain::unbounded(),
+            30.0,
+            0.0,
+            re.coverage_samples,
+            1000 + seed,
+        );
+        c.threads = 1;
+        let r = estimate_drr(&c);
+        if (r.ratio.value - re.bulk_ratio).abs() <= t * r.ratio.stderr {
+            covered += 1;
+        }
+    }
+    let frac = covered as f64 / re.coverage_seeds as f64;
+    assert!(
+        (re.coverage_lo..=re.coverage_hi).contains(&frac),
+        "coverage {frac} over {} seeds",
+        re.coverage_seeds
+    );
+}
+
+/// `∫|Δ|² d³r` over tracer positions farther than `a` from the run (0,0,0)→(0,0,λ), by nested
+/// adaptive quadrature in cylindrical coordinates, with the naive closed form `A(p_f) − A(p_i)`
+/// evaluated directly (independent of the estimator's sampling and of the stable kernel).
+fn capsule_integral(lambda: f64, a: f64) -> f64 {
+    let k = Vector3::new(0.0, 0.0, 1.0);
+    let a_k = |p: Vector3<f64>| {
+        let r = p.norm();
+        (k + p * (k.dot(&p) / (r * r))) / r
+    };
+    let d2 = |rho: f64, zt: f64| {
+        // tracer at (ρ, 0, z): swimmer start relative to tracer p = (−ρ, 0, −z)
+        let p = Vector3::new(-rho, 0.0, -zt);
+        (a_k(p + k * lambda) - a_k(p)).norm_squared()
+    };
+    let opts = QuadOptions {
+        abs_tol: 0.0,
+        rel_tol: 1e-10,
+        max_depth: 50,
+        max_evals: 20_000,
+    };
+    let inner = |zt: f64| {
+        let dz = if zt < 0.0 {
+            -zt
+        } else if zt > lambda {
+            zt - lambda
+        } else {
+            0.0
+        };
+        let rho_min = (a * a - dz * dz).max(0.0).sqrt();
+        // ρ = ρ_min + u/(1−u)·s maps [0,1) onto [ρ_min, ∞)
+        let s = lambda.max(a);
+        integrate(
+            |u: f64| {
+                if u >= 1.0 {
+                    return 0.0;
+                }
+                let rho = rho_min + s * u / (1.0 - u);
+                let jac = s / ((1.0 - u) * (1.0 - u));
+                2.0 * std::f64::consts::PI * rho * d2(rho, zt) * jac
+            },
+            0.0,
+            1.0,
+            &opts,
+        )
+        .value
+    };
+    let outer = QuadOptions {
+        max_evals: 4_000,
+        ..opts
+    };
+    let s = lambda.max(a);
+    let tail = |sign: f64, z0: f64| {
+        integrate(
+            |v: f64| {
+                if v >= 1.0 {
+                    return 0.0;
+                }
+                let zt = z0 + sign * s * v / (1.0 - v);
+                inner(zt) * s / ((1.0 - v) * (1.0 - v))
+            },
+            0.0,
+            1.0,
+            &outer,
+        )
+        .value
+    };
+    let mid = |lo: f64, hi: f64| integrate(&inner, lo, hi, &outer).value;
+    tail(-1.0, -a)
+        + mid(-a, 0.0)
+        + mid(0.0, lambda)
+        + mid(lambda, lambda + a)
+        + tail(1.0, lambda + a)
+}
+
+#[test]
+fn exclusion_matches_quadrature_of_the_capsule_integral() {
+    let re = reference();
+    for &lambda in &re.exclusion_lambdas {
+        let exact = capsule_integral(lambda, 1.0) / (8.0 * std::f64::consts::PI * lambda);
+        let r = estimate_drr(&config(Domain::unbounded(), lambda, 1.0, 2_000_000, 21));
+        assert!(
+            z(&r, exact).abs() < re.z_max,
+            "λ = {lambda}: estimate {} ± {}, quadrature {exact}",
+            r.ratio.value,
+            r.ratio.stderr
+        );
+        assert!(exact < 1.0);
+    }
+}
+
+#[test]
+fn with_exclusion_the_ratio_tends_to_one_for_long_runs() {
+    // I(a/λ) → I(0): the deficit 1 − ratio shrinks as λ/a grows.
+    let deficits: Vec<f64> = [10.0, 100.0, 1e4]
+        .iter()
+        .map(|&l| {
+            1.0 - estimate_drr(&config(Domain::unbounded(), l, 1.0, 1_000_000, 31))
+                .ratio
+                .value
+        })
+        .collect();
+    assert!(
+        deficits[0] > deficits[1] && deficits[1] > deficits[2].abs(),
+        "{deficits:?}"
+    );
+    let r = estimate_drr(&config(Domain::unbounded(), 1e4, 1.0, 1_000_000, 32));
+    let exact = capsule_integral(1e4, 1.0) / (8.0 * std::f64::consts::PI * 1e4);
+    assert!(
+        (exact - 1.0).abs() < 1e-2 && z(&r, exact).abs() < 4.0,
+        "{r:?} vs {exact}"
+    );
+}
+
+#[test]
+fn uniform_tumbles_are_uncorrelated_in_open_space() {
+    let mut c = config(Domain::unbounded(), 20.0, 0.0, 1_000_000, 41);
+    c.chain = ChainLength::Lags(4);
+    let r = estimate_drr(&c);
+    let zc = r.correlation_ratio.value / r.correlation_ratio.stderr;
+    assert!(zc.abs() < 4.0, "correlation {:?}", r.correlation_ratio);
+    assert!(z(&r, r.single_run_ratio.value).abs() < 4.0);
+}
+
+#[test]
+fn correlated_tumbles_change_the_long_time_value() {
+    for tumble in [
+        TumbleLaw::MeanCosine(0.33),
+        TumbleLaw::FixedAngle(60f64.to_radians()),
+    ] {
+        let mut c = config(Domain::unbounded(), 20.0, 1.0, 200_000, 42);
+        c.tumble = tumble;
+        c.chain = ChainLength::Auto;
+        let r = estimate_drr(&c);
+        let zc = r.correlation_ratio.value / r.correlation_ratio.stderr;
+        assert!(
+            zc.abs() > 6.0,
+            "{tumble:?}: correlation {:?}",
+            r.correlation_ratio
+        );
+        eprintln!(
+            "{tumble:?}: single {:.4} ± {:.4}, long {:.4} ± {:.4}, lags {}",
+            r.single_run_ratio.value,
+            r.single_run_ratio.stderr,
+            r.ratio.value,
+            r.ratio.stderr,
+            r.chain
+        );
+    }
+}
+
+#[test]
+fn box_limits_for_both_conventions() {
+    for domain in [Domain::periodic(1000.0), Domain::antipodal(1000.0)] {
+        // λ/L → 0: the bulk value (ε = 0, so λ/L is the only scale).
+        let mut c = config(domain, 1.0, 0.0, 200_000, 51);
+        c.chain = ChainLength::Auto;
+        let small = estimate_drr(&c);
+        assert!(
+            (small.ratio.value - 1.0).abs() < 0.01,
+            "{domain:?} λ/L=1e-3: {small:?}"
+        );
+        // λ/L → ∞: D → 0 (like L/λ: a long run's kicks stay bounded).
+        let mid = estimate_drr(&config(domain, 3e4, 0.0, 20_000, 52));
+        let large = estimate_drr(&config(domain, 3e5, 0.0, 20_000, 53));
+        assert!(large.ratio.value < 0.05, "{domain:?} λ/L=300: {large:?}");
+        assert!(
+            large.ratio.value < 0.5 * mid.ratio.value,
+            "{domain:?}: λ/L=30 → {:?}, 300 → {:?}",
+            mid.ratio,
+            large.ratio
+        );
+    }
+}
+
+#[test]
+fn chain_length_is_converged() {
+    // At λ/L = 0.8, where box correlations are largest, doubling the automatic chain length
+    // changes the long-time value by less than the combined error.
+    for domain in [Domain::periodic(100.0), Domain::antipodal(100.0)] {
+        let mut auto = config(domain, 80.0, 1.0, 40_000, 55);
+        auto.chain = ChainLength::Auto;
+        let mut long = auto.clone();
+        long.chain = ChainLength::Lags(2 * auto.lags());
+        let (ra, rl) = (estimate_drr(&auto), estimate_drr(&long));
+        let se = (ra.ratio.stderr.powi(2) + rl.ratio.stderr.powi(2)).sqrt();
+        assert!(
+            (ra.ratio.value - rl.ratio.value).abs() < 3.0 * se,
+            "{ra:?} vs {rl:?}"
+        );
+        // and the correlation correction itself is resolved (a few percent, many σ)
+        assert!(
+            ra.correlation_ratio.value.abs() > 5.0 * ra.correlation_ratio.stderr,
+            "{ra:?}"
+        );
+    }
+}
+
+#[test]
+fn hard_cases_are_finite() {
+    let l = 100.0;
+    for domain in [Domain::periodic(l), Domain::antipodal(l)] {
+        for x in [1e-4, 1e-2, 1.0, 1e2, 1e3] {
+            let n = if x > 10.0 { 200 } else { 5_000 };
+            let mut c = config(domain, x * l, 1.0, n, 61);
+            c.chain = ChainLength::Auto;
+            assert_finite(&estimate_drr(&c));
+        }
+    }
+    // λ smaller than the exclusion; exclusion 0; a box barely larger than 2a; one sample.
+    assert_finite(&estimate_drr(&config(
+        Domain::unbounded(),
+        0.3,
+        1.0,
+        20_000,
+        62,
+    )));
+    assert_finite(&estimate_drr(&config(
+        Domain::periodic(50.0),
+        0.3,
+        0.0,
+        20_000,
+        63,
+    )));
+    assert_finite(&estimate_drr(&config(
+        Domain::periodic(2.0 + 1e-9),
+        1.0,
+        1.0,
+        20_000,
+        64,
+    )));
+    assert_finite(&estimate_drr(&config(
+        Domain::antipodal(2.0 + 1e-9),
+        5.0,
+        1.0,
+        20_000,
+        65,
+    )));
+    let one = estimate_drr(&config(Domain::periodic(100.0), 10.0, 1.0, 1, 66));
+    assert_finite(&one);
+    assert_eq!(one.samples, 1);
+    // β = 0: no dipole, D = 0 exactly.
+    let mut c = config(Domain::unbounded(), 10.0, 1.0, 10_000, 67);
+    c.swimmer.beta = 0.0;
+    let r = estimate_drr(&c);
+    assert_finite(&r);
+    assert_eq!(r.d.value, 0.0);
+}
+
+#[test]
+fn same_output_on_one_and_two_threads() {
+    let mut a = config(Domain::periodic(100.0), 80.0, 1.0, 100_000, 71);
+    a.chain = ChainLength::Lags(3);
+    let mut b = a.clone();
+    a.threads = 1;
+    b.threads = 2;
+    let (ra, rb) = (estimate_drr(&a), estimate_drr(&b));
+    assert_eq!(ra.d, rb.d);
+    assert_eq!(ra.single_run_ratio, rb.single_run_ratio);
+    assert_eq!(ra.lag_ratios, rb.lag_ratios);
+}
+
+#[test]
+fn relative_error_per_sample_is_flat_across_lambda_over_box() {
+    // Same sample count; the per-sample relative spread σ√N/|mean| must not blow up at small
+    // λ/L (uniform sampling would make it grow without bound).
+    let l = 1000.0;
+    let mut spreads = Vec::new();
+    for x in [0.01, 0.1, 1.0, 10.0] {
+        let r = estimate_drr(&config(Domain::periodic(l), x * l, 1.0, 400_000, 81));
+        spreads.push(r.ratio.stderr / r.ratio.value * (r.samples as f64).sqrt());
+    }
+    let max = spreads.iter().cloned().fold(0.0, f64::max);
+    let min = spreads.iter().cloned().fold(f64::INFINITY, f64::min);
+    assert!(max / min < 4.0, "per-sample relative spreads {spreads:?}");
+}
