@@ -190,7 +190,14 @@ fn cmd_run(a: RunArgs) -> Result<()> {
         .unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
     let mut did = false;
     let stdout = std::io::stdout();
-    if scene.measures.drr.is_some() {
+    if let Some(sweep) = &scene.measures.scan {
+        // [measure.drr] supplies the stopping rule and chain of every point of the sweep.
+        did = true;
+        let base = DrrConfig::from_scene(&scene).map_err(anyhow::Error::msg)?;
+        let results = run_sweep(&base, sweep);
+        print_sweep(&results);
+        write_scan(&out, sweep, &results)?;
+    } else if scene.measures.drr.is_some() {
         did = true;
         let cfg = DrrConfig::from_scene(&scene).map_err(anyhow::Error::msg)?;
         let r = estimate_drr(&cfg);
@@ -466,7 +473,18 @@ fn cmd_scan(a: ScanArgs) -> Result<()> {
     let base = DrrConfig::from_scene(&scene).map_err(anyhow::Error::msg)?;
     let results = run_sweep(&base, &sweep);
     write_scan(&a.out, &sweep, &results)?;
-    for (c, r) in &results {
+    print_sweep(&results);
+    println!(
+        "wrote {}/scan.csv and {}/scan.svg",
+        a.out.display(),
+        a.out.display()
+    );
+    Ok(())
+}
+
+/// One line per sweep point.
+fn print_sweep(results: &[(DrrConfig, DrrResult)]) {
+    for (c, r) in results {
         println!(
             "{:>9} L = {:>7}  λ = {:>10.4}  D/D_bulk = {:.5} ± {:.1e}  (single run {:.5})  {:.2} s",
             c.domain.boundary().name(),
@@ -481,12 +499,6 @@ fn cmd_scan(a: ScanArgs) -> Result<()> {
             r.wall_s
         );
     }
-    println!(
-        "wrote {}/scan.csv and {}/scan.svg",
-        a.out.display(),
-        a.out.display()
-    );
-    Ok(())
 }
 
 /// Write `scan.csv` and the `D/D_bulk` plot `scan.svg` into `out`.

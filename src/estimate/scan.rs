@@ -4,7 +4,7 @@
 
 use serde::Serialize;
 
-use crate::domain::{Boundary, Domain};
+use crate::domain::Domain;
 use crate::estimate::drr::{estimate_drr, DrrConfig, DrrResult};
 use crate::swimmer::RunLaw;
 
@@ -75,24 +75,7 @@ impl DrrRow {
     }
 }
 
-/// What to sweep.
-#[derive(Debug, Clone, PartialEq)]
-pub enum Sweep {
-    /// Box sweep: `λ = x L` for each `x` in `lambda_over_box`, each box side, each convention.
-    Boxes {
-        /// Values of `λ/L`.
-        lambda_over_box: Vec<f64>,
-        /// Box sides L.
-        boxes: Vec<f64>,
-        /// Conventions (periodic and/or antipodal).
-        bcs: Vec<Boundary>,
-    },
-    /// Open-space sweep over run lengths λ.
-    Unbounded {
-        /// Values of λ.
-        lambdas: Vec<f64>,
-    },
-}
+pub use crate::scene::Sweep;
 
 /// `count` log-spaced values from `lo` to `hi` inclusive (`count ≥ 1`).
 pub fn log_space(lo: f64, hi: f64, count: usize) -> Vec<f64> {

@@ -95,6 +95,27 @@ pub struct Measures {
     pub drr: Option<DrrMeasure>,
     /// `[measure.msd]`: event-driven MSD(t) and long-time D.
     pub msd: Option<MsdMeasure>,
+    /// `[measure.scan]`: a sweep of the `[measure.drr]` estimate.
+    pub scan: Option<Sweep>,
+}
+
+/// `[measure.scan]`: what `stir scan` and scenes sweep.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Sweep {
+    /// Box sweep: `λ = x L` for each `x` in `lambda_over_box`, each box side, each convention.
+    Boxes {
+        /// Values of `λ/L` (> 0).
+        lambda_over_box: Vec<f64>,
+        /// Box sides L (length, > 2a).
+        boxes: Vec<f64>,
+        /// Conventions (periodic and/or antipodal).
+        bcs: Vec<crate::domain::Boundary>,
+    },
+    /// Open-space sweep over run lengths λ (length, > 0).
+    Unbounded {
+        /// Values of λ.
+        lambdas: Vec<f64>,
+    },
 }
 
 /// `[measure.drr]`.

@@ -185,6 +185,24 @@ pub struct RawMeasures {
     pub drr: Option<RawDrr>,
     /// `[measure.msd]`.
     pub msd: Option<RawMsd>,
+    /// `[measure.scan]`.
+    pub scan: Option<RawScan>,
+}
+
+/// `[measure.scan]`: a sweep of the `[measure.drr]` estimate (which supplies the stopping rule
+/// and the chain length). Exactly one of `lambda_over_box` (box sweep) and `lambda`
+/// (open-space sweep).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawScan {
+    /// `lambda_over_box`: values of `λ/L`, `{ log = [from, to, points] }` or a list.
+    pub lambda_over_box: Option<RawTimes>,
+    /// `boxes`: box sides `L` (length) for a box sweep.
+    pub boxes: Option<Vec<f64>>,
+    /// `bcs`: conventions for a box sweep (default both).
+    pub bcs: Option<Vec<BcName>>,
+    /// `lambda`: run lengths `λ` for an open-space sweep, `{ log = [...] }` or a list.
+    pub lambda: Option<RawTimes>,
 }
 
 /// `[measure.drr]`.
@@ -637,20 +655,23 @@ impl RawScene {
             if let Some(r) = m.realizations {
                 w.kv("realizations", r.to_string());
             }
-            match &m.times {
-                Some(RawTimes::Log { from, to, points }) => w.kv(
-                    "times",
-                    format!("{{ log = [{}, {}, {points}] }}", toml_f(*from), toml_f(*to)),
-                ),
-                Some(RawTimes::List(v)) => {
-                    let items: Vec<String> = v.iter().map(|t| toml_f(*t)).collect();
-                    w.kv("times", format!("[{}]", items.join(", ")));
-                }
-                None => {}
-            }
+            w.grid("times", &m.times);
             if let Some([a, b]) = m.fit {
                 w.kv("fit", format!("[{}, {}]", toml_f(a), toml_f(b)));
             }
+        }
+        if let Some(m) = &self.measure.scan {
+            w.table("measure.scan");
+            w.grid("lambda_over_box", &m.lambda_over_box);
+            if let Some(b) = &m.boxes {
+                let items: Vec<String> = b.iter().map(|x| toml_f(*x)).collect();
+                w.kv("boxes", format!("[{}]", items.join(", ")));
+            }
+            if let Some(b) = &m.bcs {
+                let items: Vec<String> = b.iter().map(|x| format!("\"{}\"", x.as_str())).collect();
+                w.kv("bcs", format!("[{}]", items.join(", ")));
+            }
+            w.grid("lambda", &m.lambda);
         }
         if self.run.seed.is_some() || self.run.threads.is_some() {
             w.table("run");
@@ -671,6 +692,21 @@ struct Writer {
 }
 
 impl Writer {
+    /// A grid: `{ log = [from, to, points] }` or a list.
+    fn grid(&mut self, k: &str, g: &Option<RawTimes>) {
+        match g {
+            Some(RawTimes::Log { from, to, points }) => self.kv(
+                k,
+                format!("{{ log = [{}, {}, {points}] }}", toml_f(*from), toml_f(*to)),
+            ),
+            Some(RawTimes::List(v)) => {
+                let items: Vec<String> = v.iter().map(|t| toml_f(*t)).collect();
+                self.kv(k, format!("[{}]", items.join(", ")));
+            }
+            None => {}
+        }
+    }
+
     fn kv(&mut self, k: &str, v: String) {
         self.out.push_str(k);
         self.out.push_str(" = ");

@@ -483,6 +483,11 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
         }
     };
 
+    let scan = match raw.measure.scan {
+        None => None,
+        Some(m) => Some(c.scan(m, drr.is_some(), swimmer.radius)?),
+    };
+
     // [run]
     let seed = c.int("run.seed", raw.run.seed.unwrap_or(1), 0, i64::MAX)? as u64;
     let threads = c.int("run.threads", raw.run.threads.unwrap_or(0), 0, MAX_THREADS)? as usize;
@@ -496,7 +501,7 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
         suspension,
         tracers,
         effects,
-        measures: Measures { drr, msd },
+        measures: Measures { drr, msd, scan },
         settings: RunSettings { seed, threads },
     })
 }
@@ -581,6 +586,111 @@ impl Ctx<'_> {
                 v.to_string(),
                 format!("must be an integer in [{lo}, {hi}]"),
             ))
+        }
+    }
+
+    /// A positive grid, `{ log = [from, to, points] }` or a list of finite numbers > 0.
+    fn grid(&self, key: &str, t: RawTimes) -> Result<Vec<f64>, SceneError> {
+        match t {
+            RawTimes::Log { from, to, points } => {
+                let ok = from.is_finite() && to.is_finite() && 0.0 < from && from <= to;
+                if !ok || !(1..=10_000).contains(&points) {
+                    return Err(self.value(
+                        key,
+                        format!("{{ log = [{}, {}, {}] }}", Num(from), Num(to), points),
+                        "must be { log = [from, to, points] } with 0 < from ≤ to < ∞ and points in [1, 10000]",
+                    ));
+                }
+                Ok(log_grid(from, to, points as usize))
+            }
+            RawTimes::List(v) => {
+                if v.is_empty() || v.len() > 10_000 {
+                    return Err(self.value(key, "[]".into(), "must list 1 to 10000 values"));
+                }
+                for x in &v {
+                    self.positive(key, *x)?;
+                }
+                Ok(v)
+            }
+        }
+    }
+
+    /// `[measure.scan]`.
+    fn scan(&self, m: RawScan, has_drr: bool, radius: f64) -> Result<Sweep, SceneError> {
+        if !has_drr {
+            return Err(self.rule(
+                "measure.scan",
+                "needs [measure.drr], which sets the samples or rel_error and the chain of every point",
+            ));
+        }
+        match (m.lambda_over_box, m.lambda) {
+            (Some(x), None) => {
+                let lambda_over_box = self.grid("measure.scan.lambda_over_box", x)?;
+                let boxes = m.boxes.ok_or_else(|| {
+                    self.rule(
+                        "measure.scan.boxes",
+                        "missing required key for a lambda_over_box sweep (box sides L > 2·radius)",
+                    )
+                })?;
+                if boxes.is_empty() {
+                    return Err(self.value("measure.scan.boxes", "[]".into(), "must list at least one box side"));
+                }
+                for &l in &boxes {
+                    let l = self.positive("measure.scan.boxes", l)?;
+                    if l <= 2.0 * radius {
+                        return Err(self.value(
+                            "measure.scan.boxes",
+                            Num(l).to_string(),
+                            format!(
+                                "must be larger than the swimmer diameter 2·radius = {}",
+                                Num(2.0 * radius)
+                            ),
+                        ));
+                    }
+                }
+                let names = m.bcs.unwrap_or_else(|| vec![BcName::Periodic, BcName::Antipodal]);
+                let mut bcs = Vec::new();
+                for b in names {
+                    bcs.push(match b {
+                        BcName::Periodic => Boundary::Periodic,
+                        BcName::Antipodal => Boundary::Antipodal,
+                        BcName::Unbounded => {
+                            return Err(self.value(
+                                "measure.scan.bcs",
+                                "\"unbounded\"".into(),
+                                "a box sweep takes \"periodic\" and/or \"antipodal\" (use lambda = ... for open space)",
+                            ))
+                        }
+                    });
+                }
+                if bcs.is_empty() {
+                    return Err(self.value("measure.scan.bcs", "[]".into(), "must list at least one convention"));
+                }
+                Ok(Sweep::Boxes {
+                    lambda_over_box,
+                    boxes,
+                    bcs,
+                })
+            }
+            (None, Some(l)) => {
+                if m.boxes.is_some() || m.bcs.is_some() {
+                    return Err(self.rule(
+                        "measure.scan",
+                        "boxes and bcs belong to a lambda_over_box sweep, not to an open-space lambda sweep",
+                    ));
+                }
+                Ok(Sweep::Unbounded {
+                    lambdas: self.grid("measure.scan.lambda", l)?,
+                })
+            }
+            (Some(_), Some(_)) => Err(self.rule(
+                "measure.scan",
+                "give exactly one of lambda_over_box, lambda (found both)",
+            )),
+            (None, None) => Err(self.rule(
+                "measure.scan",
+                "give exactly one of lambda_over_box (box sweep) or lambda (open space)",
+            )),
         }
     }
 
@@ -759,7 +869,34 @@ pub fn unvalidate(scene: &Scene) -> RawScene {
                 diffusivity: Some(t.diffusivity),
             }),
         },
-        measure: RawMeasures { drr, msd },
+        measure: RawMeasures {
+            drr,
+            msd,
+            scan: scene.measures.scan.as_ref().map(|sw| match sw {
+                Sweep::Boxes {
+                    lambda_over_box,
+                    boxes,
+                    bcs,
+                } => RawScan {
+                    lambda_over_box: Some(RawTimes::List(lambda_over_box.clone())),
+                    boxes: Some(boxes.clone()),
+                    bcs: Some(
+                        bcs.iter()
+                            .map(|b| match b {
+                                Boundary::Periodic => BcName::Periodic,
+                                Boundary::Antipodal => BcName::Antipodal,
+                                Boundary::Unbounded => BcName::Unbounded,
+                            })
+                            .collect(),
+                    ),
+                    lambda: None,
+                },
+                Sweep::Unbounded { lambdas } => RawScan {
+                    lambda: Some(RawTimes::List(lambdas.clone())),
+                    ..Default::default()
+                },
+            }),
+        },
         run: RawRun {
             seed: Some(scene.settings.seed as i64),
             threads: Some(scene.settings.threads as i64),
