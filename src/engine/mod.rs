@@ -15,11 +15,15 @@
 //!   are fixed during a run (the paper's approximation) and move when the event is applied. The
 //!   swimmer then tumbles ([`TumbleLaw::tumble`]) and starts a new run. `run.law = "infinite"`
 //!   never tumbles.
-//! - **Output times** split every run in progress: the part swum since the last split is
-//!   applied, so MSD(t) is exact (within the model) at every output time.
-//! - **Frames.** Periodic boxes keep lab positions and use the minimum image; the antipodal
-//!   convention is tracer-centred, so each tracer holds its own swimmer frame (one relative
-//!   position per pair, synchronised lazily with the tracer's motion): see [`state`].
+//! - **Output times** split every run in progress: its part from its start to the swimmer's
+//!   current point is added to the reported displacement (not to the state), so MSD(t) is exact
+//!   within the model at every output time.
+//! - **Pairs and frames.** Each run acts on each tracer as on a tracer held at its run-start
+//!   position (the paper's approximation, applied per run); its displacement is computed when the
+//!   run starts and applied at its end, so every (swimmer, tracer) pair stores its run-start
+//!   position and pending displacement. Periodic boxes form the pairs from lab positions by the
+//!   minimum image; the antipodal convention is tracer-centred, so each tracer holds its own
+//!   swimmer frame, synchronised lazily with the tracer's motion: see [`state`].
 //! - **Exclusion** (`far_field.exclusion = ε`) is decided per whole run when it starts, as in
 //!   the fast estimator: a run whose folded path passes within `ε` of a tracer contributes
 //!   nothing to it.
@@ -52,9 +56,10 @@ pub use state::Plan;
 use crate::domain::Boundary;
 use crate::scene::Scene;
 
-/// Antipodal boxes store one relative position and one stamp per (swimmer, tracer) pair
-/// (48 bytes); above this many pairs per box the run is refused rather than exhausting memory.
-pub const MAX_ANTIPODAL_PAIRS: u64 = 20_000_000;
+/// Each (swimmer, tracer) pair stores its run-start position and the pending run displacement
+/// (48 bytes; 72 with the antipodal stamp); above this many pairs per box the run is refused
+/// rather than exhausting memory (each worker thread holds one box).
+pub const MAX_PAIRS: u64 = 10_000_000;
 
 /// Command-line options of `stir run` that the engine honours.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -94,10 +99,10 @@ pub enum EngineError {
         /// The limit.
         max: u64,
     },
-    /// An antipodal box needs per-pair state that would not fit in memory.
+    /// The per-pair state would not fit in memory.
     #[error(
-        "antipodal box with {swimmers} swimmers × {tracers} tracers = {pairs} pairs per box \
-         (at most {max}): each pair holds its own frame; use fewer tracers or a periodic box"
+        "{swimmers} swimmers × {tracers} tracers = {pairs} pairs per box (at most {max}): each \
+         pair holds its own state; use fewer tracers per box and more realizations"
     )]
     TooManyPairs {
         /// Swimmers per box.
@@ -106,7 +111,7 @@ pub enum EngineError {
         tracers: u64,
         /// Their product.
         pairs: u64,
-        /// [`MAX_ANTIPODAL_PAIRS`].
+        /// [`MAX_PAIRS`].
         max: u64,
     },
     /// The thread pool could not be built.
@@ -145,14 +150,14 @@ pub fn plan_from_scene(scene: &Scene, seed: u64) -> Result<Plan, EngineError> {
         }
     }
     let far = scene.effects.far_field;
-    if scene.domain.boundary() == Boundary::Antipodal && far.is_some() {
+    if far.is_some() {
         let pairs = swimmers.saturating_mul(scene.tracers);
-        if pairs > MAX_ANTIPODAL_PAIRS {
+        if pairs > MAX_PAIRS {
             return Err(EngineError::TooManyPairs {
                 swimmers,
                 tracers: scene.tracers,
                 pairs,
-                max: MAX_ANTIPODAL_PAIRS,
+                max: MAX_PAIRS,
             });
         }
     }
