@@ -265,23 +265,36 @@ fn box_limits_for_both_conventions() {
         let mut c = config(domain, 1.0, 0.0, 200_000, 51);
         c.chain = ChainLength::Auto;
         let small = estimate_drr(&c);
-        assert!((small.ratio.value - 1.0).abs() < 0.01, "{domain:?} λ/L=1e-3: {small:?}");
+        assert!(
+            (small.ratio.value - 1.0).abs() < 0.01,
+            "{domain:?} λ/L=1e-3: {small:?}"
+        );
     }
     // λ/L → ∞, antipodal: crossings telescope, so a run's displacement stays bounded and
     // D ∝ L/λ → 0: x·g(x) is constant from x = 10 to x = 1000.
-    let g = |x: f64, n: u64| estimate_drr(&config(Domain::antipodal(100.0), x * 100.0, 0.0, n, 52)).ratio;
+    let g = |x: f64, n: u64| {
+        estimate_drr(&config(Domain::antipodal(100.0), x * 100.0, 0.0, n, 52)).ratio
+    };
     let (g10, g1000) = (g(10.0, 200_000), g(1000.0, 20_000));
     assert!(g1000.value < 1e-3, "antipodal λ/L=1000: {g1000:?}");
     let (a, b) = (10.0 * g10.value, 1000.0 * g1000.value);
     let se = ((10.0 * g10.stderr).powi(2) + (1000.0 * g1000.stderr).powi(2)).sqrt();
-    assert!((a - b).abs() < 4.0 * se, "x·g(x): {a} at 10, {b} at 1000 (σ {se})");
+    assert!(
+        (a - b).abs() < 4.0 * se,
+        "x·g(x): {a} at 10, {b} at 1000 (σ {se})"
+    );
     // λ/L → ∞, periodic: g falls steadily from λ/L = 1 to 100 but far more slowly than 1/x,
     // because the minimum-image field jumps at the cube faces and each crossing kicks the
     // tracer (near-lattice directions drift). Assert the decrease we can resolve.
-    let p = |x: f64, n: u64| estimate_drr(&config(Domain::periodic(100.0), x * 100.0, 0.0, n, 53)).ratio;
+    let p = |x: f64, n: u64| {
+        estimate_drr(&config(Domain::periodic(100.0), x * 100.0, 0.0, n, 53)).ratio
+    };
     let (p1, p10, p100) = (p(1.0, 200_000), p(10.0, 100_000), p(100.0, 20_000));
     assert!(p1.value > p10.value + 4.0 * p10.stderr, "{p1:?} {p10:?}");
-    assert!(p10.value > p100.value + 4.0 * p100.stderr, "{p10:?} {p100:?}");
+    assert!(
+        p10.value > p100.value + 4.0 * p100.stderr,
+        "{p10:?} {p100:?}"
+    );
     assert!(p100.value < 0.1, "{p100:?}");
 }
 

@@ -50,6 +50,7 @@ fn scene(
         },
         measures: Measures {
             drr: None,
+            scan: None,
             msd: Some(MsdMeasure {
                 duration,
                 realizations: r,

@@ -633,7 +633,11 @@ impl Ctx<'_> {
                     )
                 })?;
                 if boxes.is_empty() {
-                    return Err(self.value("measure.scan.boxes", "[]".into(), "must list at least one box side"));
+                    return Err(self.value(
+                        "measure.scan.boxes",
+                        "[]".into(),
+                        "must list at least one box side",
+                    ));
                 }
                 for &l in &boxes {
                     let l = self.positive("measure.scan.boxes", l)?;
@@ -648,7 +652,9 @@ impl Ctx<'_> {
                         ));
                     }
                 }
-                let names = m.bcs.unwrap_or_else(|| vec![BcName::Periodic, BcName::Antipodal]);
+                let names = m
+                    .bcs
+                    .unwrap_or_else(|| vec![BcName::Periodic, BcName::Antipodal]);
                 let mut bcs = Vec::new();
                 for b in names {
                     bcs.push(match b {
@@ -664,7 +670,11 @@ impl Ctx<'_> {
                     });
                 }
                 if bcs.is_empty() {
-                    return Err(self.value("measure.scan.bcs", "[]".into(), "must list at least one convention"));
+                    return Err(self.value(
+                        "measure.scan.bcs",
+                        "[]".into(),
+                        "must list at least one convention",
+                    ));
                 }
                 Ok(Sweep::Boxes {
                     lambda_over_box,
