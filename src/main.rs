@@ -511,7 +511,7 @@ fn write_scan(
     let rows: Vec<DrrRow> = results.iter().map(|(c, r)| DrrRow::new(c, r)).collect();
     stir::output::write_csv(&out.join("scan.csv"), &rows)
         .with_context(|| format!("writing {}", out.join("scan.csv").display()))?;
-    let mut series: Vec<(String, Vec<(f64, f64, f64)>)> = Vec::new();
+    let mut series: Vec<(String, stir::output::Points)> = Vec::new();
     for (c, r) in results {
         let label = match c.domain.side() {
             Some(l) => format!("{} L={l}", c.domain.boundary().name()),

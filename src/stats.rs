@@ -134,7 +134,7 @@ impl Estimate {
 /// Two-sided Student-t quantile `t_{1−α/2, ν}` (e.g. `alpha = 0.05` for a 95% interval).
 pub fn student_t_quantile(alpha: f64, dof: f64) -> f64 {
     use statrs::distribution::{ContinuousCDF, StudentsT};
-    if !(dof > 0.0) {
+    if dof.is_nan() || dof <= 0.0 {
         return f64::INFINITY;
     }
     if dof > 1e7 {
@@ -163,7 +163,7 @@ pub fn fit_line(x: &[f64], y: &[f64]) -> Option<(f64, f64)> {
         sxx += (x[i] - mx) * (x[i] - mx);
         sxy += (x[i] - mx) * (y[i] - my);
     }
-    if !(sxx > 0.0) {
+    if sxx.is_nan() || sxx <= 0.0 {
         return None;
     }
     let c1 = sxy / sxx;

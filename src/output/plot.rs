@@ -388,7 +388,7 @@ mod tests {
     fn empty_and_degenerate_plots_are_still_valid_svg() {
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("e.svg");
-        let none: &[(&str, Vec<(f64, f64, f64)>)] = &[];
+        let none: &[(&str, Points)] = &[];
         plot_msd_loglog(&p, "empty", none, Some(("line", 1.0))).unwrap();
         assert!(svg(&p).contains("no data"));
         plot_msd_loglog(
