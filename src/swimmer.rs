@@ -134,7 +134,7 @@ impl TumbleLaw {
             TumbleLaw::Uniform => unit_vector(rng),
             TumbleLaw::FixedAngle(theta) => rotate_about(k, theta.cos(), rng),
             TumbleLaw::MeanCosine(g) => {
-                let conc = vmf_concentration(g.abs());
+                let conc = vmf_concentration_cached(g.abs());
                 let c = vmf_cosine(conc, rng);
                 rotate_about(k, if g < 0.0 { -c } else { c }, rng)
             }
@@ -196,6 +196,27 @@ pub fn orthonormal_pair(k: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
         Vector3::new(1.0 + sign * k.x * k.x * a, sign * b, -sign * k.x),
         Vector3::new(b, sign + k.y * k.y * a, -k.y),
     )
+}
+
+/// [`vmf_concentration`] behind a one-entry per-thread cache: the tumble law's `g` is fixed for
+/// a whole run, and solving for the concentration (200 bisection steps) on every tumble would
+/// cost ~10 µs, far more than the run itself. A pure function, so caching changes no result.
+#[inline]
+fn vmf_concentration_cached(g: f64) -> f64 {
+    use std::cell::Cell;
+    thread_local! {
+        static LAST: Cell<(f64, f64)> = const { Cell::new((f64::NAN, 0.0)) };
+    }
+    LAST.with(|c| {
+        let (g0, conc0) = c.get();
+        if g0 == g {
+            conc0
+        } else {
+            let conc = vmf_concentration(g);
+            c.set((g, conc));
+            conc
+        }
+    })
 }
 
 /// Concentration `κ_vmf` of the von Mises–Fisher law on S² whose mean cosine is `g ∈ [0, 1)`:

@@ -171,6 +171,51 @@ fn agrees_with_fast_estimator_antipodal_lambda_08_l() {
     assert_agrees(&s, 5);
 }
 
+#[test]
+fn agrees_with_fast_estimator_for_correlated_tumbles() {
+    // Tumbles with mean cosine 0.33 (E. coli-like) correlate consecutive runs: the fast
+    // estimator's long-time value (Green–Kubo sum over the chain) differs from its single-run
+    // value by ~14% here. The event engine measures the true long-time slope, so it must agree
+    // with the long-time value and not with the single-run one.
+    let mut s = scene(
+        Domain::periodic(60.0),
+        150,
+        64,
+        RunLaw::Fixed(6.0),
+        Some(1.0),
+        180.0,
+        12,
+        96,
+    );
+    s.tumble = TumbleLaw::MeanCosine(0.33);
+    assert_agrees(&s, 6);
+    let mut c = s.clone();
+    c.swimmer.beta = 0.02;
+    let eng = run_msd(&c, 6, 0, true).expect("engine runs");
+    let (re, se) = ratio(&eng);
+    let cfg = DrrConfig {
+        swimmer: c.swimmer,
+        run_law: c.run_law,
+        tumble: c.tumble,
+        domain: c.domain,
+        density: c.suspension.density,
+        exclusion: 1.0,
+        stop: DrrStop::Samples(1 << 18),
+        chain: ChainLength::Auto,
+        seed: 12,
+        threads: 0,
+    };
+    let single = estimate_drr(&cfg).single_run_ratio;
+    eprintln!(
+        "correlated tumbles: engine {re:.4} ± {se:.4}, single-run {:.4} ± {:.4}",
+        single.value, single.stderr
+    );
+    assert!(
+        (re - single.value).abs() > 3.0 * (se * se + single.stderr * single.stderr).sqrt(),
+        "the engine cannot tell the long-time value from the single-run one at this size"
+    );
+}
+
 /// Log-slope of MSD between output indices `a` and `b`.
 fn log_slope(r: &MsdResult, a: usize, b: usize) -> f64 {
     let (pa, pb) = (&r.points[a], &r.points[b]);
