@@ -5,7 +5,8 @@
 //! - `realization/...`: a small whole realization with 16 output times, periodic and antipodal.
 //! - `two_threads/periodic_λL=0.2`: four realizations of the event-loop case on a 2-thread pool
 //!   (the target: ≥ 2×10⁸ evaluations/s on 2 cores).
-//! - `kernel_alone`: `far_field::run_displacement` over 4096 stored positions, for scale.
+//! - `kernel_alone`: `far_field::run_displacement` (scalar) and `run_displacement_batch` (SoA,
+//!   vectorized) over the same 4096 stored positions, one run `(k, s = 20)`, for scale.
 //!
 //! `Throughput::Elements` is the engine's own `pair_evaluations` counter, so the reported
 //! elements/s are evaluations/s.
@@ -113,6 +114,31 @@ fn engine(c: &mut Criterion) {
                 acc += stir::kernel::far_field::run_displacement(black_box(p), &k, 20.0);
             }
             acc
+        })
+    });
+    let (px, py, pz): (Vec<f64>, Vec<f64>, Vec<f64>) = (
+        ps.iter().map(|p| p.x).collect(),
+        ps.iter().map(|p| p.y).collect(),
+        ps.iter().map(|p| p.z).collect(),
+    );
+    let (mut dx, mut dy, mut dz) = (
+        vec![0.0; ps.len()],
+        vec![0.0; ps.len()],
+        vec![0.0; ps.len()],
+    );
+    g.bench_function("run_displacement_batch_s=20", |b| {
+        b.iter(|| {
+            stir::kernel::far_field::run_displacement_batch(
+                black_box(&px),
+                black_box(&py),
+                black_box(&pz),
+                &k,
+                20.0,
+                &mut dx,
+                &mut dy,
+                &mut dz,
+            );
+            black_box((&dx, &dy, &dz));
         })
     });
     g.finish();

@@ -10,7 +10,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::Vector3;
 use rand::RngExt;
 use std::hint::black_box;
-use stir::kernel::far_field::{a_k, run_displacement};
+use stir::kernel::far_field::{a_k, run_displacement, run_displacement_batch_lengths};
 use stir::kernel::squirmer::Squirmer;
 use stir::rng::{stream, Purpose};
 use stir::swimmer::{unit_vector, SwimmerParams};
@@ -70,6 +70,28 @@ fn kernels(c: &mut Criterion) {
                 acc += run_displacement(black_box(&b.p[i]), black_box(&b.k[i]), black_box(b.s[i]));
             }
             black_box(acc)
+        })
+    });
+
+    // The same runs through the vectorized batch kernel (per-lane lengths, one direction per
+    // batch, so the batch's `k` is the first run's: the cost does not depend on `k`).
+    let px: Vec<f64> = b.p.iter().map(|p| p.x).collect();
+    let py: Vec<f64> = b.p.iter().map(|p| p.y).collect();
+    let pz: Vec<f64> = b.p.iter().map(|p| p.z).collect();
+    let (mut dx, mut dy, mut dz) = (vec![0.0; BATCH], vec![0.0; BATCH], vec![0.0; BATCH]);
+    g.bench_function("far_field_run_displacement_batch", |bench| {
+        bench.iter(|| {
+            run_displacement_batch_lengths(
+                black_box(&px),
+                black_box(&py),
+                black_box(&pz),
+                black_box(&b.k[0]),
+                black_box(&b.s),
+                &mut dx,
+                &mut dy,
+                &mut dz,
+            );
+            black_box((&dx, &dy, &dz));
         })
     });
 

@@ -247,11 +247,16 @@ impl Domain {
     /// on a face stays there; antipodal positions are clamped onto the cube (meant for rounding
     /// excursions: the antipodal identification acts on the boundary only, so a point far
     /// outside has no canonical image); unbounded positions are returned unchanged.
+    #[inline(always)]
     pub fn fold_point(&self, p: &Vector3<f64>) -> Vector3<f64> {
         let h = self.half();
         match self.bc {
             Boundary::Unbounded => *p,
             Boundary::Periodic => {
+                if p.amax() <= h {
+                    // The common case (and any NaN goes on to the component-wise path).
+                    return *p;
+                }
                 let slack = h + CONTAINS_REL * self.side;
                 p.map(|x| {
                     if x.abs() <= h {
@@ -279,14 +284,16 @@ impl Domain {
         let mut t_fwd = f64::INFINITY;
         let mut t_back = f64::INFINITY;
         for j in 0..3 {
+            // Selects rather than a branch on the sign of k_j (random, so it would mispredict).
+            // `h ∓ sgn p_j` is `h ∓ p_j` or `h ± p_j` exactly, and `|k_j|` is `±k_j` exactly.
             let kj = k[j];
-            if kj > 0.0 {
-                t_fwd = t_fwd.min((h - p[j]) / kj);
-                t_back = t_back.min((h + p[j]) / kj);
-            } else if kj < 0.0 {
-                t_fwd = t_fwd.min((h + p[j]) / -kj);
-                t_back = t_back.min((h - p[j]) / -kj);
-            }
+            let a = kj.abs();
+            let sp = 1.0f64.copysign(kj) * p[j];
+            let moving = a > 0.0;
+            let fwd = if moving { (h - sp) / a } else { f64::INFINITY };
+            let back = if moving { (h + sp) / a } else { f64::INFINITY };
+            t_fwd = t_fwd.min(fwd);
+            t_back = t_back.min(back);
         }
         // With a clamped p both distances are ≥ 0; max(0) guards a non-finite side.
         let t_fwd = t_fwd.max(0.0);
@@ -354,11 +361,19 @@ impl Domain {
             Boundary::Periodic => {
                 let h = self.half();
                 let p = self.fold_point(p);
-                (p + k * s).map(|x| {
+                let q = p + k * s;
+                if q.amax() <= h {
+                    // Short runs (λ ≪ L) mostly stay in the cube: a predictable early exit.
+                    return q;
+                }
+                // Both branches evaluated and selected: which components left the cube is
+                // random, so a branch would mispredict.
+                q.map(|x| {
+                    let w = wrap(x, self.side).clamp(-h, h);
                     if x.abs() <= h {
                         x
                     } else {
-                        wrap(x, self.side).clamp(-h, h)
+                        w
                     }
                 })
             }
@@ -443,22 +458,29 @@ impl Domain {
         let mut next = [f64::INFINITY; 3];
         let mut first = [f64::INFINITY; 3];
         let mut step = [f64::INFINITY; 3];
-        let mut sgn = [0.0f64; 3];
-        let mut count = [0u64; 3];
+        let mut face = [0.0f64; 3];
+        // Crossings so far per axis, as f64 (exact below 2^53) to avoid conversions.
+        let mut count = [0.0f64; 3];
         let mut anchor_t = [0.0f64; 3];
         let mut anchor_x = [cur.x, cur.y, cur.z];
         for j in 0..3 {
+            // Selects rather than a branch on the sign of k_j (random, so it would mispredict).
+            // `h − sgn x` is `h − x` or `h + x` exactly, and `|k_j|` is `±k_j` exactly.
             let kj = k[j];
-            if kj > 0.0 {
-                sgn[j] = 1.0;
-                next[j] = (h - cur[j]) / kj;
-                step[j] = l / kj;
-            } else if kj < 0.0 {
-                sgn[j] = -1.0;
-                next[j] = (h + cur[j]) / -kj;
-                step[j] = l / -kj;
-            }
+            let a = kj.abs();
+            let sgn = 1.0f64.copysign(kj);
+            let moving = a > 0.0;
+            face[j] = sgn * h;
+            next[j] = if moving {
+                (h - sgn * cur[j]) / a
+            } else {
+                f64::INFINITY
+            };
+            step[j] = if moving { l / a } else { f64::INFINITY };
             first[j] = next[j];
+        }
+        if let Some(end) = fold_periodic_once(&cur, k, s, h, tol, &first, &step, &face, visit) {
+            return end;
         }
         let mut t = 0.0f64;
         loop {
@@ -479,21 +501,24 @@ impl Domain {
             let lim = t_next + tol;
             let mut end = cur;
             let mut start = cur;
+            // Written as selects, not branches: which axes cross is data-dependent and would
+            // mispredict.
             for j in 0..3 {
-                if next[j] <= lim {
-                    end[j] = sgn[j] * h;
-                    start[j] = -sgn[j] * h;
-                    anchor_t[j] = next[j];
-                    anchor_x[j] = -sgn[j] * h;
-                    count[j] += 1;
-                    // `step` is finite here: an axis crosses only if it has k_j ≠ 0 and a
-                    // finite first crossing, and then `first + n step` is finite or +∞.
-                    next[j] = first[j] + count[j] as f64 * step[j];
+                let c = next[j] <= lim;
+                let x = (anchor_x[j] + (t_next - anchor_t[j]) * k[j]).clamp(-h, h);
+                end[j] = if c { face[j] } else { x };
+                start[j] = if c { -face[j] } else { x };
+                anchor_t[j] = if c { next[j] } else { anchor_t[j] };
+                anchor_x[j] = if c { -face[j] } else { anchor_x[j] };
+                count[j] += if c { 1.0 } else { 0.0 };
+                // `step` is finite where an axis crosses: it has k_j ≠ 0 and a finite first
+                // crossing, and then `first + n step` is finite or +∞ (the product is only
+                // used when the axis crosses, so `0 · ∞` elsewhere never reaches `next`).
+                next[j] = if c {
+                    first[j] + count[j] * step[j]
                 } else {
-                    let x = (anchor_x[j] + (t_next - anchor_t[j]) * k[j]).clamp(-h, h);
-                    end[j] = x;
-                    start[j] = x;
-                }
+                    next[j]
+                };
             }
             if t_next > t {
                 visit(&Piece {
@@ -690,6 +715,105 @@ impl Domain {
             }
         }
     }
+}
+
+/// The periodic fold of the common short run, without a loop over crossings: when every axis
+/// crosses at most once (`s ≤ L/|k_j|`), at distinct times (more than `tol` apart, so no edge or
+/// corner merging) and not at `t = 0`, the pieces follow from the sorted first crossing times
+/// `first` alone. Returns `None`, visiting nothing, when those conditions fail (or on NaN);
+/// [`Domain::fold_run`]'s loop then handles the run.
+///
+/// The arithmetic is that of the loop, so the pieces are bit-identical: axis `j` at time `t`
+/// is `cur_j + t k_j` before its crossing at `first_j` and `−face_j + (t − first_j) k_j` after,
+/// clamped into the cube, and `face_j` at the crossing itself as the end of a piece.
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn fold_periodic_once<F: FnMut(&Piece)>(
+    cur: &Vector3<f64>,
+    k: &Vector3<f64>,
+    s: f64,
+    h: f64,
+    tol: f64,
+    first: &[f64; 3],
+    step: &[f64; 3],
+    face: &[f64; 3],
+    visit: &mut F,
+) -> Option<Vector3<f64>> {
+    // At most one crossing per axis: the second would be at `first + step ≥ step ≥ s`.
+    let min_step = step[0].min(step[1]).min(step[2]);
+    if min_step < s || min_step.is_nan() || cur.iter().any(|x| x.is_nan()) {
+        return None;
+    }
+    // Sorting network on the three crossing times (+∞ for an axis with k_j = 0).
+    let (lo, hi) = (first[0].min(first[1]), first[0].max(first[1]));
+    let t1 = lo.min(first[2]);
+    let mid = lo.max(first[2]);
+    let t2 = hi.min(mid);
+    let t3 = hi.max(mid);
+    // Crossings strictly inside the run, each more than `tol` after the previous one (the loop
+    // would merge them into one edge or corner crossing) and the first after t = 0 (the loop
+    // would skip a zero-length piece there). With `cur` and `s` not NaN, no time is NaN.
+    let (c1, c2, c3) = (t1 < s, t2 < s, t3 < s);
+    let ok = (!c1 || t1 > 0.0) && (!c2 || t2 > t1 + tol) && (!c3 || t3 > t2 + tol);
+    if !ok {
+        return None;
+    }
+    let times = [0.0, t1, t2, t3];
+    let n = c1 as usize + c2 as usize + c3 as usize;
+    // Axis positions at time `t`: after (or at) the crossing when `after`, else before.
+    #[inline(always)]
+    fn axis(c: f64, kj: f64, f: f64, fj: f64, t: f64, h: f64, after: bool, at_face: bool) -> f64 {
+        let before = c + t * kj;
+        let past = -fj + (t - f) * kj;
+        let x = if after { past } else { before };
+        if at_face {
+            fj
+        } else {
+            x.clamp(-h, h)
+        }
+    }
+    #[inline(always)]
+    #[allow(clippy::too_many_arguments)]
+    fn at(
+        cur: &Vector3<f64>,
+        k: &Vector3<f64>,
+        first: &[f64; 3],
+        face: &[f64; 3],
+        h: f64,
+        t: f64,
+        after: [bool; 3],
+        at_face: [bool; 3],
+    ) -> Vector3<f64> {
+        Vector3::new(
+            axis(cur.x, k.x, first[0], face[0], t, h, after[0], at_face[0]),
+            axis(cur.y, k.y, first[1], face[1], t, h, after[1], at_face[1]),
+            axis(cur.z, k.z, first[2], face[2], t, h, after[2], at_face[2]),
+        )
+    }
+    let at = |t, after, at_face| at(cur, k, first, face, h, t, after, at_face);
+    let mut start = *cur;
+    for i in 0..n {
+        let t0 = times[i];
+        let t = times[i + 1];
+        let crossed = [first[0] < t, first[1] < t, first[2] < t];
+        let now = [first[0] == t, first[1] == t, first[2] == t];
+        let end = at(t, crossed, now);
+        visit(&Piece {
+            start,
+            end,
+            length: t - t0,
+        });
+        let crossed_or_now = [first[0] <= t, first[1] <= t, first[2] <= t];
+        start = at(t, crossed_or_now, [false; 3]);
+    }
+    let crossed = [first[0] < s, first[1] < s, first[2] < s];
+    let end = at(s, crossed, [false; 3]);
+    visit(&Piece {
+        start,
+        end,
+        length: s - times[n],
+    });
+    Some(end)
 }
 
 /// `x` wrapped into `[−L/2, L/2)` by one rounding-safe shift.

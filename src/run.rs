@@ -73,20 +73,155 @@ fn run_effect_folded(domain: &Domain, p: &Vector3<f64>, k: &Vector3<f64>, s: f64
             }
         }
         Boundary::Periodic => {
-            let mut delta = Vector3::zeros();
-            let mut min_dist_sq = f64::INFINITY;
-            let mut pieces = 0u32;
+            // Two passes: the fold writes pieces into a small buffer, and the kernel runs over
+            // the buffer afterwards. A kernel call inside the fold loop would force the loop's
+            // state out of registers at every piece. Pieces are summed in order either way.
+            let mut acc = PieceSum::default();
+            let mut buf = [(Vector3::zeros(), 0.0); PIECE_BUF];
+            let mut n = 0usize;
             let end = domain.fold_run(p, k, s, |pc: &Piece| {
-                delta += run_displacement(&pc.start, k, pc.length);
-                min_dist_sq = min_dist_sq.min(segment_min_dist_sq(&pc.start, k, pc.length));
-                pieces = pieces.saturating_add(1);
+                if n == PIECE_BUF {
+                    acc.add_cold(&buf, k);
+                    n = 0;
+                }
+                buf[n] = (pc.start, pc.length);
+                n += 1;
             });
+            acc.add(&buf[..n], k);
             RunEffect {
-                delta,
+                delta: acc.delta,
                 end,
-                min_dist_sq,
-                pieces,
+                min_dist_sq: acc.min_dist_sq,
+                pieces: acc.pieces,
             }
+        }
+    }
+}
+
+/// Pieces buffered per pass of the periodic fold (a run at `λ ≈ L` has about 2.5).
+const PIECE_BUF: usize = LANES;
+
+/// Pieces evaluated together by [`PieceSum::add`] (one AVX2 register of `f64`).
+const LANES: usize = 4;
+
+/// Closest approach of a segment is evaluated lane-wise as in [`segment_min_dist_sq`].
+/// Bounds of the kernel's unscaled closed form (`run_displacement`'s `SCALE_LO`/`SCALE_HI`):
+/// outside them, or when a run end is (relatively) at the tracer, the lanes fall back to
+/// [`run_displacement`] itself.
+const LANE_SCALE_LO: f64 = 1e-45;
+const LANE_SCALE_HI: f64 = 1e45;
+
+/// Running sums over the pieces of a periodic run.
+struct PieceSum {
+    delta: Vector3<f64>,
+    min_dist_sq: f64,
+    pieces: u32,
+}
+
+impl Default for PieceSum {
+    fn default() -> PieceSum {
+        PieceSum {
+            delta: Vector3::zeros(),
+            min_dist_sq: f64::INFINITY,
+            pieces: 0,
+        }
+    }
+}
+
+impl PieceSum {
+    /// [`PieceSum::add`] out of line, for the rare runs with more than [`PIECE_BUF`] pieces,
+    /// so that the fold loop stays small enough to inline.
+    #[cold]
+    #[inline(never)]
+    fn add_cold(&mut self, pieces: &[(Vector3<f64>, f64)], k: &Vector3<f64>) {
+        self.add(pieces, k);
+    }
+
+    /// Add pieces `(start, length)` along `k` (at most [`LANES`]), in order.
+    ///
+    /// The far-field kernel `run_displacement` is evaluated for all pieces at once, lane by
+    /// lane with exactly its operations (so the result is bit-identical to calling it per
+    /// piece and summing in order), which the compiler turns into SIMD: the square roots and
+    /// divisions of 2.5 pieces (a typical run at `λ ≈ L`) then cost about those of one, and
+    /// there is no branch on the number of pieces. Pieces outside the kernel's plain closed
+    /// form (ends at the tracer, zero length, extreme scales) take the scalar kernel.
+    #[inline]
+    fn add(&mut self, pieces: &[(Vector3<f64>, f64)], k: &Vector3<f64>) {
+        debug_assert!(pieces.len() <= LANES);
+        let n = pieces.len().min(LANES);
+        // Unused lanes repeat the first piece; their results are discarded by selects.
+        let mut px = [0.0; LANES];
+        let mut py = [0.0; LANES];
+        let mut pz = [0.0; LANES];
+        let mut sl = [0.0; LANES];
+        for i in 0..LANES {
+            let (p, len) = pieces[if i < n { i } else { 0 }];
+            px[i] = p.x;
+            py[i] = p.y;
+            pz[i] = p.z;
+            sl[i] = len;
+        }
+        let (kx, ky, kz) = (k.x, k.y, k.z);
+        let mut dx = [0.0; LANES];
+        let mut dy = [0.0; LANES];
+        let mut dz = [0.0; LANES];
+        let mut md = [0.0; LANES];
+        let mut plain = [true; LANES];
+        for i in 0..LANES {
+            let (x, y, z, s) = (px[i], py[i], pz[i], sl[i]);
+            // run_displacement_scaled, verbatim.
+            let zi = kx * x + ky * y + kz * z;
+            let zf = zi + s;
+            let (bx, by, bz) = (x - kx * zi, y - ky * zi, z - kz * zi);
+            let b2 = bx * bx + by * by + bz * bz;
+            let ri2 = x * x + y * y + z * z;
+            let rf2 = b2 + zf * zf;
+            let ri = ri2.sqrt();
+            let rf = rf2.sqrt();
+            let near_i = ri <= rf;
+            let rmin = if near_i { ri } else { rf };
+            let rmax = if near_i { rf } else { ri };
+            let m = x.abs().max(y.abs()).max(z.abs()).max(s);
+            plain[i] =
+                (LANE_SCALE_LO..=LANE_SCALE_HI).contains(&m) && s != 0.0 && rmin >= 1e-20 * rmax;
+            let sigma = zi + zf;
+            let inv_sum = 1.0 / (ri + rf);
+            let q = ri2 + ri * rf + rf2;
+            let (ra, za) = if near_i { (ri, zi) } else { (rf, zf) };
+            let ra3 = ra * ra * ra;
+            let w = 1.0 / (ri2 * ri * rf2 * rf);
+            let dg = s * sigma * w * (ra3 - (za * za * q + ri2 * rf2) * inv_sum);
+            let dh = s * w * (ra3 - za * sigma * q * inv_sum);
+            dx[i] = kx * dg + bx * dh;
+            dy[i] = ky * dg + by * dh;
+            dz[i] = kz * dg + bz * dh;
+            // segment_min_dist_sq, verbatim.
+            let t = (-(x * kx + y * ky + z * kz)).min(s).max(0.0);
+            let (cx, cy, cz) = (x + kx * t, y + ky * t, z + kz * t);
+            md[i] = cx * cx + cy * cy + cz * cz;
+        }
+        let all_plain = plain.iter().take(n).all(|&b| b);
+        if !all_plain {
+            self.add_scalar(&pieces[..n], k);
+            return;
+        }
+        for i in 0..LANES {
+            if i < n {
+                self.delta += Vector3::new(dx[i], dy[i], dz[i]);
+                self.min_dist_sq = self.min_dist_sq.min(md[i]);
+            }
+        }
+        self.pieces = self.pieces.saturating_add(n as u32);
+    }
+
+    /// The per-piece scalar path: [`run_displacement`] and [`segment_min_dist_sq`].
+    #[cold]
+    #[inline(never)]
+    fn add_scalar(&mut self, pieces: &[(Vector3<f64>, f64)], k: &Vector3<f64>) {
+        for (start, len) in pieces {
+            self.delta += run_displacement(start, k, *len);
+            self.min_dist_sq = self.min_dist_sq.min(segment_min_dist_sq(start, k, *len));
+            self.pieces = self.pieces.saturating_add(1);
         }
     }
 }

@@ -31,7 +31,7 @@
 //! - **Swimmers**: direction `k`, current run length, run start time, and the tracers the current
 //!   run is excluded from.
 //! - **Pairs**: `p_ij`, swimmer `j` relative to tracer `i` at the start of `j`'s current run,
-//!   in tracer `i`'s cube (`N × T` vectors, contiguous per swimmer).
+//!   in tracer `i`'s cube (`N × T` vectors as three coordinate arrays, contiguous per swimmer).
 //!   - *periodic*: swimmers also keep a lab position (their run start, wrapped into the cube);
 //!     at a run start `p_ij` is the minimum image of `x_j − x_i`. Both points lie in the cube,
 //!     so the difference lies in `[−L, L]³` and the minimum image is one compare per axis.
@@ -55,10 +55,16 @@
 //!
 //! # Fast path
 //! A run that stays in the tracer's cube (its end does; then, by convexity, so does the whole
-//! straight run) is one [`run_displacement`] call plus the closest approach of one segment;
-//! otherwise one [`run_effect`] call folds it and returns both. An event is a single pass over
-//! the tracers: add the stored displacement of the ending run, form the new run's pair, evaluate
-//! it.
+//! straight run) is one closed-form displacement plus the closest approach of one segment;
+//! otherwise one [`run_effect`] call folds it and returns both. An event is three passes over
+//! the tracers: add the stored displacement of the ending run and form the new run's pairs
+//! (stored as structure of arrays), evaluate the closed form on all of them in one
+//! vectorized [`run_displacement_batch`] call (equal, lane by lane, to
+//! [`run_displacement`](crate::kernel::far_field::run_displacement)), then fold the runs that
+//! leave the cube and decide the exclusions. In a periodic box the folds only collect their
+//! pieces ([`Domain::fold_run`]); all pieces of an event are then evaluated in one more batch
+//! call (`run_displacement_batch_lengths`) and summed per tracer in order, as [`run_effect`]
+//! sums them, so every result is bitwise the one the scalar path gives.
 
 use nalgebra::Vector3;
 use rand::RngExt;
@@ -67,7 +73,7 @@ use rand_distr::StandardNormal;
 use super::msd::{Counters, RealizationSums};
 use super::queue::EventQueue;
 use crate::domain::{segment_min_dist_sq, Boundary, Domain};
-use crate::kernel::far_field::run_displacement;
+use crate::kernel::far_field::{run_displacement_batch, run_displacement_batch_lengths};
 use crate::rng::{stream, Purpose, Stream};
 use crate::run::run_effect;
 use crate::swimmer::{unit_vector, RunLaw, TumbleLaw};
@@ -152,6 +158,18 @@ impl Geometry {
         }
     }
 
+    /// [`Geometry::near`] as two independent selects (vectorizes): identical results, because for
+    /// `d > L/2` the shifted `d − L` is `≥ −L/2`, so the two corrections never both apply.
+    #[inline(always)]
+    fn near_sel(&self, d: f64) -> f64 {
+        let d = if d > self.half { d - self.side } else { d };
+        if d < -self.half {
+            d + self.side
+        } else {
+            d
+        }
+    }
+
     #[inline(always)]
     fn near3(&self, d: &Vector3<f64>) -> Vector3<f64> {
         Vector3::new(self.near(d.x), self.near(d.y), self.near(d.z))
@@ -173,49 +191,242 @@ impl Geometry {
     }
 }
 
-/// Far-field displacement (units of `κ/V`) of the run `p → p + s k` on a fixed tracer, with the
-/// folded end: the straight closed form when the run stays in the cube, else the full fold.
+/// Structure-of-arrays scratch for the passes over the tracers, sized once (no allocation per
+/// event once the piece buffers have grown).
+struct Scratch {
+    /// The batch kernel's straight closed forms (units of `κ/V`).
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+    dz: Vec<f64>,
+    /// Closest approach² of the straight run (length²); `∞` for runs that leave the cube.
+    d2: Vec<f64>,
+    /// Lanes whose run leaves the cube, ascending (the first `n_out` entries are valid).
+    out: Vec<u32>,
+    /// Periodic folds: the pieces of the runs that leave the cube, in order; lane `out[f]`
+    /// owns pieces `fold_first[f]..fold_first[f + 1]`.
+    pieces: Pieces,
+    fold_first: Vec<u32>,
+}
+
+/// One swimmer's pairs `p_ij` (length), structure of arrays `[x, y, z]`, `T` each.
+type Rel<'a> = [&'a [f64]; 3];
+
 #[inline(always)]
-fn run_on_pair(
-    domain: &Domain,
-    geo: Geometry,
-    p: &Vector3<f64>,
-    k: &Vector3<f64>,
-    s: f64,
-) -> (Vector3<f64>, Vector3<f64>) {
-    let e = p + k * s;
-    if geo.inside(&e) {
-        (run_displacement(p, k, s), e)
-    } else {
-        let eff = run_effect(domain, p, k, s);
-        (eff.delta, eff.end)
+fn rel_at(rel: Rel, i: usize) -> Vector3<f64> {
+    Vector3::new(rel[0][i], rel[1][i], rel[2][i])
+}
+
+/// Straight pieces of folded runs, structure of arrays: start (length), length (length), and
+/// the batch kernel's displacement (units of `κ/V`).
+#[derive(Default)]
+struct Pieces {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    len: Vec<f64>,
+    dx: Vec<f64>,
+    dy: Vec<f64>,
+    dz: Vec<f64>,
+    /// Closest approach² of each piece (length²).
+    d2: Vec<f64>,
+}
+
+impl Pieces {
+    fn clear(&mut self) {
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+        self.len.clear();
+    }
+
+    /// Push the pieces of the periodic fold of `p → p + s k` ([`Domain::fold_run`], as
+    /// [`run_effect`] folds it).
+    #[inline]
+    fn fold(&mut self, domain: &Domain, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) {
+        domain.fold_run(p, k, s, |pc| {
+            self.x.push(pc.start.x);
+            self.y.push(pc.start.y);
+            self.z.push(pc.start.z);
+            self.len.push(pc.length);
+        });
+    }
+
+    /// Every piece's closest approach² (length²), in one vectorizable pass.
+    fn min_dists(&mut self, k: &Vector3<f64>) {
+        let n = self.len.len();
+        self.d2.resize(n, 0.0);
+        let (x, y, z, len) = (&self.x[..n], &self.y[..n], &self.z[..n], &self.len[..n]);
+        for (i, d2) in self.d2.iter_mut().enumerate() {
+            *d2 = segment_min_dist_sq(&Vector3::new(x[i], y[i], z[i]), k, len[i]);
+        }
+    }
+
+    /// Minimum of the closest approaches² of pieces `a..b` (as [`run_effect`] takes it).
+    #[inline]
+    fn min_dist(&self, a: usize, b: usize) -> f64 {
+        self.d2[a..b].iter().fold(f64::INFINITY, |m, &d| m.min(d))
+    }
+
+    /// Every piece's closed form, in one batch call.
+    fn evaluate(&mut self, k: &Vector3<f64>) {
+        let n = self.len.len();
+        self.dx.resize(n, 0.0);
+        self.dy.resize(n, 0.0);
+        self.dz.resize(n, 0.0);
+        run_displacement_batch_lengths(
+            &self.x,
+            &self.y,
+            &self.z,
+            k,
+            &self.len,
+            &mut self.dx,
+            &mut self.dy,
+            &mut self.dz,
+        );
+    }
+
+    /// Sum of the displacements of pieces `a..b`, in order (as [`run_effect`] sums them).
+    #[inline]
+    fn sum(&self, a: usize, b: usize) -> Vector3<f64> {
+        let mut d = Vector3::zeros();
+        for i in a..b {
+            d += Vector3::new(self.dx[i], self.dy[i], self.dz[i]);
+        }
+        d
     }
 }
 
-/// A run starts at `p` along `k` with (simulated) length `s`: its whole displacement of the
-/// tracer held at its run-start position (length, already times `κ/V`; zero when excluded), and
-/// whether it is excluded (its folded path passes within `ε`, `eps_sq = ε²`). One kernel call
-/// (or one fold) decides both, exactly as the fast estimator does.
+impl Scratch {
+    fn new(nt: usize) -> Scratch {
+        Scratch {
+            dx: vec![0.0; nt],
+            dy: vec![0.0; nt],
+            dz: vec![0.0; nt],
+            d2: vec![0.0; nt],
+            out: vec![0; nt],
+            pieces: Pieces::default(),
+            fold_first: Vec::new(),
+        }
+    }
+
+    /// The straight closed form of the run `(k, s)` on every pair `rel` (length), in one
+    /// batch call.
+    #[inline]
+    fn evaluate(&mut self, rel: Rel, k: &Vector3<f64>, s: f64) {
+        let [px, py, pz] = rel;
+        run_displacement_batch(px, py, pz, k, s, &mut self.dx, &mut self.dy, &mut self.dz);
+    }
+
+    /// Branch-free pass over the lanes after [`Scratch::evaluate`]: the straight runs'
+    /// closest approach² into `d2` (`∞` for a run that leaves the cube, which is decided by
+    /// its fold), and the lanes that leave the cube compacted into `out`. Returns how many
+    /// leave.
+    #[inline(always)]
+    fn classify(&mut self, rel: Rel, geo: Geometry, k: &Vector3<f64>, s: f64) -> usize {
+        let nt = self.d2.len();
+        if nt == 0 {
+            return 0;
+        }
+        let [px, py, pz] = rel;
+        let (px, py, pz) = (&px[..nt], &py[..nt], &pz[..nt]);
+        let d2 = &mut self.d2[..nt];
+        let out = &mut self.out[..nt];
+        for i in 0..nt {
+            let p = Vector3::new(px[i], py[i], pz[i]);
+            let inside = geo.inside(&(p + k * s));
+            d2[i] = if inside {
+                segment_min_dist_sq(&p, k, s)
+            } else {
+                f64::INFINITY
+            };
+        }
+        // A separate pass, so the one above vectorizes. Unconditional store, conditional
+        // advance: compaction without a branch (`d2` is finite for every run that stays in).
+        let mut n_out = 0;
+        for (i, &d) in d2.iter().enumerate() {
+            out[n_out.min(nt - 1)] = i as u32;
+            n_out += usize::from(d == f64::INFINITY);
+        }
+        n_out
+    }
+}
+
+/// Runs start along `k` with (simulated) length `s` from the pairs `rel`: store
+/// each pair's whole displacement of the tracer held at its run-start position (length,
+/// already times `κ/V`; zero when excluded) in `delta`, and the tracers whose folded path
+/// passes within `ε` (`eps_sq = ε²`) in `excluded`, ascending. A run that stays in the cube
+/// uses the batch result and one closest approach; one that leaves it is folded (periodic:
+/// [`Domain::fold_run`] with its pieces batch-evaluated; antipodal: [`run_effect`]), which
+/// decides both, exactly as [`run_effect`] and the fast estimator do.
+#[allow(clippy::too_many_arguments)]
 #[inline(always)]
-fn start_pair(
+fn finish_starts(
     domain: &Domain,
     geo: Geometry,
-    p: &Vector3<f64>,
+    rel: Rel,
+    sc: &mut Scratch,
     k: &Vector3<f64>,
     s: f64,
     eps_sq: f64,
-) -> (Vector3<f64>, bool) {
-    let e = p + k * s;
-    let (d, d2) = if geo.inside(&e) {
-        (run_displacement(p, k, s), segment_min_dist_sq(p, k, s))
+    delta: &mut [Vector3<f64>],
+    excluded: &mut Vec<u32>,
+) {
+    let nt = delta.len();
+    sc.evaluate(rel, k, s);
+    let n_out = sc.classify(rel, geo, k, s);
+    {
+        let (dx, dy, dz) = (&sc.dx[..nt], &sc.dy[..nt], &sc.dz[..nt]);
+        let d2 = &sc.d2[..nt];
+        for i in 0..nt {
+            delta[i] = Vector3::new(dx[i], dy[i], dz[i]) * geo.kv;
+        }
+        // Straight runs within ε: rare, so this branch is predicted.
+        for i in 0..nt {
+            if d2[i] < eps_sq {
+                delta[i] = Vector3::zeros();
+                excluded.push(i as u32);
+            }
+        }
+    }
+    let n_straight_ex = excluded.len();
+    let periodic = domain.boundary() == Boundary::Periodic;
+    let out = &sc.out[..n_out];
+    if periodic {
+        // Fold every run that leaves the cube, then evaluate all pieces in two batch passes.
+        let pc = &mut sc.pieces;
+        pc.clear();
+        sc.fold_first.clear();
+        for &i in out {
+            sc.fold_first.push(pc.len.len() as u32);
+            pc.fold(domain, &rel_at(rel, i as usize), k, s);
+        }
+        sc.fold_first.push(pc.len.len() as u32);
+        if n_out > 0 {
+            pc.min_dists(k);
+            pc.evaluate(k);
+        }
+        for (f, &i) in out.iter().enumerate() {
+            let (a, b) = (sc.fold_first[f] as usize, sc.fold_first[f + 1] as usize);
+            if pc.min_dist(a, b) < eps_sq {
+                delta[i as usize] = Vector3::zeros();
+                excluded.push(i);
+            } else {
+                delta[i as usize] = pc.sum(a, b) * geo.kv;
+            }
+        }
     } else {
-        let eff = run_effect(domain, p, k, s);
-        (eff.delta, eff.min_dist_sq)
-    };
-    if d2 < eps_sq {
-        (Vector3::zeros(), true)
-    } else {
-        (d * geo.kv, false)
+        for &i in out {
+            let eff = run_effect(domain, &rel_at(rel, i as usize), k, s);
+            if eff.min_dist_sq < eps_sq {
+                delta[i as usize] = Vector3::zeros();
+                excluded.push(i);
+            } else {
+                delta[i as usize] = eff.delta * geo.kv;
+            }
+        }
+    }
+    if n_straight_ex > 0 && excluded.len() > n_straight_ex {
+        excluded.sort_unstable();
     }
 }
 
@@ -231,8 +442,8 @@ struct FarField {
     excluded: Vec<Vec<u32>>,
     /// Periodic: each swimmer's run start, lab frame, wrapped into the cube. Empty otherwise.
     pos: Vec<Vector3<f64>>,
-    /// `p_ij` at `j`'s run start, index `j·T + i`.
-    rel: Vec<Vector3<f64>>,
+    /// `p_ij` at `j`'s run start, index `j·T + i`, structure of arrays `[x, y, z]`.
+    rel: [Vec<f64>; 3],
     /// Displacement (length) the current run of `j` will give tracer `i` when it ends, computed
     /// when it starts (zero when excluded), index `j·T + i`.
     delta: Vec<Vector3<f64>>,
@@ -243,6 +454,8 @@ struct FarField {
     eps_sq: f64,
     /// Weight per tracer for the run being applied: 1, or 0 when excluded.
     mask: Vec<f64>,
+    /// Per-pass scratch for the batch kernel.
+    sc: Scratch,
     periodic: bool,
 }
 
@@ -292,10 +505,17 @@ pub fn simulate(plan: &Plan, r: u64) -> RealizationSums {
             k.push(unit_vector(&mut rng));
             len.push(plan.run_law.sample_residual(&mut rng));
         }
-        let mut rel = Vec::with_capacity(n * nt);
+        let mut rel = [
+            Vec::with_capacity(n * nt),
+            Vec::with_capacity(n * nt),
+            Vec::with_capacity(n * nt),
+        ];
         for x in &pos {
             for y in &lab {
-                rel.push(geo.near3(&(x - y)));
+                let p = geo.near3(&(x - y));
+                rel[0].push(p.x);
+                rel[1].push(p.y);
+                rel[2].push(p.z);
             }
         }
         let eps = plan.exclusion.unwrap_or(0.0);
@@ -315,6 +535,7 @@ pub fn simulate(plan: &Plan, r: u64) -> RealizationSums {
             queue: EventQueue::with_capacity(n),
             eps_sq: eps * eps,
             mask: vec![1.0; nt],
+            sc: Scratch::new(nt),
             periodic,
         };
         for j in 0..n {
@@ -434,13 +655,23 @@ impl FarField {
         let k = self.k[j];
         let base = j * nt;
         let mut ex = Vec::new();
-        for i in 0..nt {
-            let (d, out) = start_pair(domain, geo, &self.rel[base + i], &k, s, self.eps_sq);
-            self.delta[base + i] = d;
-            if out {
-                ex.push(i as u32);
-            }
-        }
+        let r = base..base + nt;
+        let rel = [
+            &self.rel[0][r.clone()],
+            &self.rel[1][r.clone()],
+            &self.rel[2][r],
+        ];
+        finish_starts(
+            domain,
+            geo,
+            rel,
+            &mut self.sc,
+            &k,
+            s,
+            self.eps_sq,
+            &mut self.delta[base..base + nt],
+            &mut ex,
+        );
         counters.pair_evaluations += nt as u64;
         counters.excluded_passes += ex.len() as u64;
         self.excluded[j] = ex;
@@ -478,41 +709,74 @@ impl FarField {
         excluded.clear();
         let eps_sq = self.eps_sq;
         let base = j * nt;
-        let rel = &mut self.rel[base..base + nt];
+        let [rx, ry, rz] = &mut self.rel;
+        let (rx, ry, rz) = (
+            &mut rx[base..base + nt],
+            &mut ry[base..base + nt],
+            &mut rz[base..base + nt],
+        );
         let delta = &mut self.delta[base..base + nt];
         if self.periodic {
             let x = self.pos[j] + k_old * s_old;
             let x_new = Vector3::new(geo.wrap(x.x), geo.wrap(x.y), geo.wrap(x.z));
             self.pos[j] = x_new;
+            // `move_tracer` and `near3`, split so each part is branch-free: the rare wrap of a
+            // tracer that crossed a face is a second pass, taken only when one did.
+            let (ux, uy, uz) = (&mut tr.ux[..nt], &mut tr.uy[..nt], &mut tr.uz[..nt]);
+            let (tx, ty, tz) = (&mut tr.x[..nt], &mut tr.y[..nt], &mut tr.z[..nt]);
+            let mut crossed = false;
             for i in 0..nt {
-                move_tracer(tr, i, &delta[i], geo, true);
-                let p = geo.near3(&(x_new - Vector3::new(tr.x[i], tr.y[i], tr.z[i])));
-                rel[i] = p;
-                let (d, out) = start_pair(domain, geo, &p, &k_new, s_new, eps_sq);
-                delta[i] = d;
-                if out {
-                    excluded.push(i as u32);
+                let d = delta[i];
+                ux[i] += d.x;
+                uy[i] += d.y;
+                uz[i] += d.z;
+                let (x, y, z) = (tx[i] + d.x, ty[i] + d.y, tz[i] + d.z);
+                crossed |= !geo.inside(&Vector3::new(x, y, z));
+                tx[i] = x;
+                ty[i] = y;
+                tz[i] = z;
+            }
+            if crossed {
+                // `wrap` is the identity on the cube, so applying it to every tracer is exact.
+                for i in 0..nt {
+                    tx[i] = geo.wrap(tx[i]);
+                    ty[i] = geo.wrap(ty[i]);
+                    tz[i] = geo.wrap(tz[i]);
                 }
+            }
+            for i in 0..nt {
+                rx[i] = geo.near_sel(x_new.x - tx[i]);
+                ry[i] = geo.near_sel(x_new.y - ty[i]);
+                rz[i] = geo.near_sel(x_new.z - tz[i]);
             }
         } else {
             let stamp = &mut self.stamp[base..base + nt];
             for i in 0..nt {
                 move_tracer(tr, i, &delta[i], geo, false);
-                let e = rel[i] + k_old * s_old;
+                let q = Vector3::new(rx[i], ry[i], rz[i]);
+                let e = q + k_old * s_old;
                 let end = if geo.inside(&e) {
                     e
                 } else {
-                    domain.run_end(&rel[i], &k_old, s_old)
+                    domain.run_end(&q, &k_old, s_old)
                 };
                 let p = sync(&end, &mut stamp[i], &tr.u(i), domain, geo);
-                rel[i] = p;
-                let (d, out) = start_pair(domain, geo, &p, &k_new, s_new, eps_sq);
-                delta[i] = d;
-                if out {
-                    excluded.push(i as u32);
-                }
+                rx[i] = p.x;
+                ry[i] = p.y;
+                rz[i] = p.z;
             }
         }
+        finish_starts(
+            domain,
+            geo,
+            [&*rx, &*ry, &*rz],
+            &mut self.sc,
+            &k_new,
+            s_new,
+            eps_sq,
+            delta,
+            &mut excluded,
+        );
         counters.events += 1;
         counters.pair_evaluations += nt as u64;
         counters.excluded_passes += excluded.len() as u64;
@@ -548,13 +812,57 @@ impl FarField {
             for &i in &self.excluded[j] {
                 self.mask[i as usize] = 0.0;
             }
-            let rel = &self.rel[j * nt..(j + 1) * nt];
-            for i in 0..nt {
-                let (d, _) = run_on_pair(&plan.domain, geo, &rel[i], &k, s);
-                let w = self.mask[i] * geo.kv;
-                vx[i] += d.x * w;
-                vy[i] += d.y * w;
-                vz[i] += d.z * w;
+            let r = j * nt..(j + 1) * nt;
+            let rel = [
+                &self.rel[0][r.clone()],
+                &self.rel[1][r.clone()],
+                &self.rel[2][r],
+            ];
+            self.sc.evaluate(rel, &k, s);
+            let n_out = self.sc.classify(rel, geo, &k, s);
+            {
+                let sc = &self.sc;
+                let (dx, dy, dz) = (&sc.dx[..nt], &sc.dy[..nt], &sc.dz[..nt]);
+                let (d2, mask) = (&sc.d2[..nt], &self.mask[..nt]);
+                let (vx, vy, vz) = (&mut vx[..nt], &mut vy[..nt], &mut vz[..nt]);
+                for i in 0..nt {
+                    // Runs that leave the cube add 0 here and their fold below.
+                    let straight = f64::from(u8::from(d2[i] < f64::INFINITY));
+                    let w = mask[i] * geo.kv;
+                    vx[i] += dx[i] * straight * w;
+                    vy[i] += dy[i] * straight * w;
+                    vz[i] += dz[i] * straight * w;
+                }
+            }
+            let periodic = self.periodic;
+            let sc = &mut self.sc;
+            sc.pieces.clear();
+            sc.fold_first.clear();
+            for &i in &sc.out[..n_out] {
+                let i = i as usize;
+                if periodic {
+                    sc.fold_first.push(sc.pieces.len.len() as u32);
+                    sc.pieces.fold(&plan.domain, &rel_at(rel, i), &k, s);
+                } else {
+                    let d = run_effect(&plan.domain, &rel_at(rel, i), &k, s).delta;
+                    let w = self.mask[i] * geo.kv;
+                    vx[i] += d.x * w;
+                    vy[i] += d.y * w;
+                    vz[i] += d.z * w;
+                }
+            }
+            if periodic && n_out > 0 {
+                sc.pieces.evaluate(&k);
+                sc.fold_first.push(sc.pieces.len.len() as u32);
+                for (f, &i) in sc.out[..n_out].iter().enumerate() {
+                    let i = i as usize;
+                    let (a, b) = (sc.fold_first[f] as usize, sc.fold_first[f + 1] as usize);
+                    let d = sc.pieces.sum(a, b);
+                    let w = self.mask[i] * geo.kv;
+                    vx[i] += d.x * w;
+                    vy[i] += d.y * w;
+                    vz[i] += d.z * w;
+                }
             }
             for &i in &self.excluded[j] {
                 self.mask[i as usize] = 1.0;

@@ -56,6 +56,8 @@ pub fn stresslet_velocity(p: &Vector3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
 /// `A_k(p) = (k + p̂ (k·p̂)) / |p|`, the Oseen tensor contracted with `k`. Units: 1/length.
 /// Even in `p`. Returns zero for `|p| < 1e-150` (see [`R_ZERO`]).
 #[inline]
+// `!(r2 >= …)` on purpose: NaN takes the zero branch.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn a_k(p: &Vector3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
     let r2 = p.norm_squared();
     if !(r2 >= R_ZERO * R_ZERO) {
@@ -73,6 +75,8 @@ pub fn a_k(p: &Vector3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
 /// Accurate to a few ulps of `|Δ|` for every ratio `s/|p|` (tested from 1e-12 to 1e6), away from
 /// the dipole's nodal cone. Finite for every finite input.
 #[inline]
+// `!(m > 0.0)` on purpose: NaN takes the zero branch.
+#[allow(clippy::neg_cmp_op_on_partial_ord)]
 pub fn run_displacement(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector3<f64> {
     let m = p.amax().max(s);
     if !(m > 0.0) || !m.is_finite() {
@@ -119,6 +123,172 @@ fn run_displacement_scaled(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector
     let dg = s * sigma * w * (ra3 - (za * za * q + ri2 * rf2) * inv_sum);
     let dh = s * w * (ra3 - za * sigma * q * inv_sum);
     k * dg + b * dh
+}
+
+/// Lanes per block of the batch kernels: one AVX-512 register of `f64` (two AVX2 registers).
+const LANES: usize = 8;
+
+/// One lane of the closed form, the same operations in the same order as
+/// [`run_displacement_scaled`] (so a lane it accepts is bitwise equal to the scalar result),
+/// written as straight-line arithmetic with selects so that a block of lanes vectorizes.
+/// Returns `(Δx, Δy, Δz, ok)`; `ok` is false when the scalar path must decide: the scale
+/// `max(|p|∞, s)` outside `[SCALE_LO, SCALE_HI]`, `s = 0`, a run end (relatively) at the tracer
+/// (`r_min < 1e-20 r_max`), or a non-finite result (NaN or ∞ in the inputs).
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn lane(px: f64, py: f64, pz: f64, kx: f64, ky: f64, kz: f64, s: f64) -> (f64, f64, f64, bool) {
+    let m = px.abs().max(py.abs()).max(pz.abs()).max(s);
+    let zi = kx * px + ky * py + kz * pz;
+    let zf = zi + s;
+    let bx = px - kx * zi;
+    let by = py - ky * zi;
+    let bz = pz - kz * zi;
+    let b2 = bx * bx + by * by + bz * bz;
+    let ri2 = px * px + py * py + pz * pz;
+    let rf2 = b2 + zf * zf;
+    let ri = ri2.sqrt();
+    let rf = rf2.sqrt();
+    let near_i = ri <= rf;
+    let rmin = if near_i { ri } else { rf };
+    let rmax = if near_i { rf } else { ri };
+    let sigma = zi + zf;
+    let inv_sum = 1.0 / (ri + rf);
+    let q = ri2 + ri * rf + rf2;
+    let ra = rmin;
+    let za = if near_i { zi } else { zf };
+    let ra3 = ra * ra * ra;
+    let w = 1.0 / (ri2 * ri * rf2 * rf);
+    let dg = s * sigma * w * (ra3 - (za * za * q + ri2 * rf2) * inv_sum);
+    let dh = s * w * (ra3 - za * sigma * q * inv_sum);
+    // `x * 0 == 0` exactly when x is finite; NaN fails every comparison.
+    let ok = (SCALE_LO..=SCALE_HI).contains(&m)
+        & (s != 0.0)
+        & (rmin >= 1e-20 * rmax)
+        & (dg * 0.0 == 0.0)
+        & (dh * 0.0 == 0.0);
+    (kx * dg + bx * dh, ky * dg + by * dh, kz * dg + bz * dh, ok)
+}
+
+/// The scalar path for one lane of a batch.
+#[inline(never)]
+#[cold]
+fn lane_scalar(px: f64, py: f64, pz: f64, k: &Vector3<f64>, s: f64) -> Vector3<f64> {
+    run_displacement(&Vector3::new(px, py, pz), k, s)
+}
+
+/// Batch form of [`run_displacement`] for many tracers and runs sharing a direction `k`
+/// (unit), structure of arrays: lane `i` is the run `p_i → p_i + s_i k` with
+/// `p_i = (px[i], py[i], pz[i])` (swimmer relative to tracer, length) and length
+/// `s_i = s(i)` (length, ≥ 0). Writes `A_k(p_i + s_i k) − A_k(p_i)` (units of `κ/V`, 1/length)
+/// to `(dx[i], dy[i], dz[i])`.
+///
+/// Blocks of [`LANES`] lanes run the closed form branch-free; lanes the closed form does not
+/// accept (see [`lane`]) are recomputed by [`run_displacement`], so every lane equals the
+/// scalar result.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn batch_with(
+    px: &[f64],
+    py: &[f64],
+    pz: &[f64],
+    k: &Vector3<f64>,
+    s: impl Fn(usize) -> f64,
+    dx: &mut [f64],
+    dy: &mut [f64],
+    dz: &mut [f64],
+) {
+    let n = px.len();
+    assert!(
+        py.len() == n && pz.len() == n && dx.len() == n && dy.len() == n && dz.len() == n,
+        "run_displacement_batch: slice lengths differ"
+    );
+    let (kx, ky, kz) = (k.x, k.y, k.z);
+    let blocks = n / LANES;
+    for c in 0..blocks {
+        let o = c * LANES;
+        let bpx: &[f64; LANES] = px[o..o + LANES].try_into().unwrap();
+        let bpy: &[f64; LANES] = py[o..o + LANES].try_into().unwrap();
+        let bpz: &[f64; LANES] = pz[o..o + LANES].try_into().unwrap();
+        let bdx: &mut [f64; LANES] = (&mut dx[o..o + LANES]).try_into().unwrap();
+        let bdy: &mut [f64; LANES] = (&mut dy[o..o + LANES]).try_into().unwrap();
+        let bdz: &mut [f64; LANES] = (&mut dz[o..o + LANES]).try_into().unwrap();
+        let mut sl = [0.0; LANES];
+        for (l, v) in sl.iter_mut().enumerate() {
+            *v = s(o + l);
+        }
+        let mut ok = [false; LANES];
+        for l in 0..LANES {
+            let (x, y, z, good) = lane(bpx[l], bpy[l], bpz[l], kx, ky, kz, sl[l]);
+            bdx[l] = x;
+            bdy[l] = y;
+            bdz[l] = z;
+            ok[l] = good;
+        }
+        if !ok.iter().fold(true, |a, &b| a & b) {
+            for l in 0..LANES {
+                if !ok[l] {
+                    let d = lane_scalar(bpx[l], bpy[l], bpz[l], k, sl[l]);
+                    bdx[l] = d.x;
+                    bdy[l] = d.y;
+                    bdz[l] = d.z;
+                }
+            }
+        }
+    }
+    for i in blocks * LANES..n {
+        let d = run_displacement(&Vector3::new(px[i], py[i], pz[i]), k, s(i));
+        dx[i] = d.x;
+        dy[i] = d.y;
+        dz[i] = d.z;
+    }
+}
+
+/// Batch form of [`run_displacement`] for many tracers and one run `(k, s)`, structure of
+/// arrays in and out: lane `i` has `p_i = (px[i], py[i], pz[i])` (swimmer relative to tracer
+/// `i`, length) and receives `Δ_i = A_k(p_i + s k) − A_k(p_i)` (units of `κ/V`) in
+/// `(dx[i], dy[i], dz[i])`. `k` is a unit vector, `s ≥ 0` a length.
+///
+/// Equal to [`run_displacement`] lane by lane (the same operations in the same order; lanes
+/// that need the rescaled, near-tracer or `s = 0` paths are recomputed by it). Vectorizes
+/// with AVX2/AVX-512 (`-C target-cpu=native`).
+///
+/// # Panics
+/// If the six slices do not all have the same length.
+#[allow(clippy::too_many_arguments)]
+pub fn run_displacement_batch(
+    px: &[f64],
+    py: &[f64],
+    pz: &[f64],
+    k: &Vector3<f64>,
+    s: f64,
+    dx: &mut [f64],
+    dy: &mut [f64],
+    dz: &mut [f64],
+) {
+    batch_with(px, py, pz, k, |_| s, dx, dy, dz);
+}
+
+/// [`run_displacement_batch`] with one run length per lane: lane `i` is the run
+/// `p_i → p_i + s[i] k` (`s[i] ≥ 0`, length). Equal to [`run_displacement`] lane by lane.
+///
+/// # Panics
+/// If the seven slices do not all have the same length.
+#[allow(clippy::too_many_arguments)]
+pub fn run_displacement_batch_lengths(
+    px: &[f64],
+    py: &[f64],
+    pz: &[f64],
+    k: &Vector3<f64>,
+    s: &[f64],
+    dx: &mut [f64],
+    dy: &mut [f64],
+    dz: &mut [f64],
+) {
+    assert!(
+        s.len() == px.len(),
+        "run_displacement_batch_lengths: slice lengths differ"
+    );
+    batch_with(px, py, pz, k, |i| s[i], dx, dy, dz);
 }
 
 #[cfg(test)]
