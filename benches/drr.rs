@@ -49,7 +49,7 @@ fn bench(c: &mut Criterion) {
         ),
     ];
     for (name, cfg) in cases {
-        let runs = (1u64 << 20) * (1 + cfg.lags() as u64);
+        let runs = (1u64 << 20) * stir::estimate::drr::chain_runs(cfg.lags()) as u64;
         g.throughput(Throughput::Elements(runs));
         g.bench_function(name, |b| {
             b.iter(|| black_box(estimate_drr(black_box(&cfg))))

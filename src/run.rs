@@ -13,7 +13,7 @@
 //!   `run_displacement(p, k, s)` is used. O(1).
 
 use crate::domain::{Boundary, Domain, Piece};
-use crate::kernel::far_field::{a_k, run_displacement};
+use crate::kernel::far_field::{a_k, lane, run_displacement};
 use nalgebra::Vector3;
 
 pub use crate::domain::segment_min_dist_sq;
@@ -104,13 +104,6 @@ const PIECE_BUF: usize = LANES;
 /// Pieces evaluated together by [`PieceSum::add`] (one AVX2 register of `f64`).
 const LANES: usize = 4;
 
-/// Closest approach of a segment is evaluated lane-wise as in [`segment_min_dist_sq`].
-/// Bounds of the kernel's unscaled closed form (`run_displacement`'s `SCALE_LO`/`SCALE_HI`):
-/// outside them, or when a run end is (relatively) at the tracer, the lanes fall back to
-/// [`run_displacement`] itself.
-const LANE_SCALE_LO: f64 = 1e-45;
-const LANE_SCALE_HI: f64 = 1e45;
-
 /// Running sums over the pieces of a periodic run.
 struct PieceSum {
     delta: Vector3<f64>,
@@ -169,36 +162,14 @@ impl PieceSum {
         let mut plain = [true; LANES];
         for i in 0..LANES {
             let (x, y, z, s) = (px[i], py[i], pz[i], sl[i]);
-            // run_displacement_scaled, verbatim.
-            let zi = kx * x + ky * y + kz * z;
-            let zf = zi + s;
-            let (bx, by, bz) = (x - kx * zi, y - ky * zi, z - kz * zi);
-            let b2 = bx * bx + by * by + bz * bz;
-            let ri2 = x * x + y * y + z * z;
-            let rf2 = b2 + zf * zf;
-            let ri = ri2.sqrt();
-            let rf = rf2.sqrt();
-            let near_i = ri <= rf;
-            let rmin = if near_i { ri } else { rf };
-            let rmax = if near_i { rf } else { ri };
-            let m = x.abs().max(y.abs()).max(z.abs()).max(s);
-            plain[i] =
-                (LANE_SCALE_LO..=LANE_SCALE_HI).contains(&m) && s != 0.0 && rmin >= 1e-20 * rmax;
-            let sigma = zi + zf;
-            let inv_sum = 1.0 / (ri + rf);
-            let q = ri2 + ri * rf + rf2;
-            let (ra, za) = if near_i { (ri, zi) } else { (rf, zf) };
-            let ra3 = ra * ra * ra;
-            let w = 1.0 / (ri2 * ri * rf2 * rf);
-            let dg = s * sigma * w * (ra3 - (za * za * q + ri2 * rf2) * inv_sum);
-            let dh = s * w * (ra3 - za * sigma * q * inv_sum);
-            dx[i] = kx * dg + bx * dh;
-            dy[i] = ky * dg + by * dh;
-            dz[i] = kz * dg + bz * dh;
-            // segment_min_dist_sq, verbatim.
-            let t = (-(x * kx + y * ky + z * kz)).min(s).max(0.0);
-            let (cx, cy, cz) = (x + kx * t, y + ky * t, z + kz * t);
-            md[i] = cx * cx + cy * cy + cz * cz;
+            // The kernel's closed form and the closest approach, lane by lane (both inline
+            // into straight-line code that vectorizes).
+            let (ddx, ddy, ddz, ok) = lane(x, y, z, kx, ky, kz, s);
+            dx[i] = ddx;
+            dy[i] = ddy;
+            dz[i] = ddz;
+            plain[i] = ok;
+            md[i] = segment_min_dist_sq(&Vector3::new(x, y, z), k, s);
         }
         let all_plain = plain.iter().take(n).all(|&b| b);
         if !all_plain {

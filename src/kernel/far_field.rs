@@ -95,48 +95,40 @@ pub fn run_displacement(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector3<f
 /// The closed form for moderately scaled inputs (`max(|p|∞, s)` in `[1e-45, 1e45]`).
 #[inline]
 fn run_displacement_scaled(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector3<f64> {
-    let zi = k.dot(p);
-    let zf = zi + s;
-    let b = p - k * zi;
-    let b2 = b.norm_squared();
-    let ri2 = p.norm_squared();
-    let rf2 = b2 + zf * zf;
-    let ri = ri2.sqrt();
-    let rf = rf2.sqrt();
-    let rmin = ri.min(rf);
-    let rmax = ri.max(rf);
-    if rmin < 1e-20 * rmax || s == 0.0 {
-        // A run end (relatively) at the tracer: the near end dominates by ≥ 1e20, so the direct
-        // difference is exact to rounding; s = 0 gives exactly zero.
-        if s == 0.0 {
-            return Vector3::zeros();
-        }
-        return a_k(&(p + k * s), k) - a_k(p, k);
+    // One formula for the scalar and the batch kernels: `lane` is the closed form.
+    let (dx, dy, dz, ok) = lane(p.x, p.y, p.z, k.x, k.y, k.z, s);
+    if ok {
+        return Vector3::new(dx, dy, dz);
     }
-    let sigma = zi + zf;
-    let inv_sum = 1.0 / (ri + rf);
-    let q = ri2 + ri * rf + rf2;
-    // Anchor the algebra at the end nearer the tracer (see the module docs).
-    let (ra, za) = if ri <= rf { (ri, zi) } else { (rf, zf) };
-    let ra3 = ra * ra * ra;
-    let w = 1.0 / (ri2 * ri * rf2 * rf);
-    let dg = s * sigma * w * (ra3 - (za * za * q + ri2 * rf2) * inv_sum);
-    let dh = s * w * (ra3 - za * sigma * q * inv_sum);
-    k * dg + b * dh
+    if s == 0.0 {
+        return Vector3::zeros();
+    }
+    // A run end (relatively) at the tracer: the near end dominates by ≥ 1e20, so the direct
+    // difference is exact to rounding.
+    a_k(&(p + k * s), k) - a_k(p, k)
 }
 
 /// Lanes per block of the batch kernels: one AVX-512 register of `f64` (two AVX2 registers).
 const LANES: usize = 8;
 
-/// One lane of the closed form, the same operations in the same order as
-/// [`run_displacement_scaled`] (so a lane it accepts is bitwise equal to the scalar result),
-/// written as straight-line arithmetic with selects so that a block of lanes vectorizes.
+/// One lane of the closed form (the module docs derive it): the only copy of the formula,
+/// used by the scalar [`run_displacement`], the batch kernels and the periodic piece sums of
+/// `run::run_effect`. Straight-line arithmetic with selects, so that a block of lanes
+/// vectorizes.
 /// Returns `(Δx, Δy, Δz, ok)`; `ok` is false when the scalar path must decide: the scale
 /// `max(|p|∞, s)` outside `[SCALE_LO, SCALE_HI]`, `s = 0`, a run end (relatively) at the tracer
 /// (`r_min < 1e-20 r_max`), or a non-finite result (NaN or ∞ in the inputs).
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn lane(px: f64, py: f64, pz: f64, kx: f64, ky: f64, kz: f64, s: f64) -> (f64, f64, f64, bool) {
+pub(crate) fn lane(
+    px: f64,
+    py: f64,
+    pz: f64,
+    kx: f64,
+    ky: f64,
+    kz: f64,
+    s: f64,
+) -> (f64, f64, f64, bool) {
     let m = px.abs().max(py.abs()).max(pz.abs()).max(s);
     let zi = kx * px + ky * py + kz * pz;
     let zf = zi + s;
