@@ -283,7 +283,9 @@ struct ChainBuf {
     k: Vec<Vector3<f64>>,
     s: Vec<f64>,
     x: Vec<Vector3<f64>>,
-    d: Vec<Vector3<f64>>,
+    /// Displacements of the chain's runs, flat `[Δ₀x, Δ₀y, Δ₀z, Δ₁x, …]`, so that a lag-`l`
+    /// correlation is one dot product of the slice with itself shifted by `3l`.
+    d: Vec<f64>,
 }
 
 /// Run one block of `n` sampled chains from stream `block`.
@@ -308,7 +310,7 @@ fn run_block(cfg: &DrrConfig, prop: &Proposal, lags: u32, block: u64, n: u64) ->
         k: vec![Vector3::zeros(); m],
         s: vec![0.0; m],
         x: vec![Vector3::zeros(); m + 1],
-        d: vec![Vector3::zeros(); m],
+        d: vec![0.0; 3 * m],
     };
     let w_vertex = prop.w_ends * 2.0 / (m as f64 + 1.0);
     for _ in 0..n {
@@ -344,21 +346,23 @@ fn run_block(cfg: &DrrConfig, prop: &Proposal, lags: u32, block: u64, n: u64) ->
             let e = run_effect(domain, &b.x[j], &b.k[j], b.s[j]);
             b.x[j + 1] = e.end;
             q += w_vertex * prop.radial_density(e.end.norm_squared());
-            b.d[j] = if e.min_dist_sq < eps2 {
+            let d = if e.min_dist_sq < eps2 {
                 t.excluded += 1;
                 Vector3::zeros()
             } else {
                 e.delta
             };
+            b.d[3 * j..3 * j + 3].copy_from_slice(d.as_slice());
         }
         // 1/q → 0 where q → ∞ (a run end exactly at the tracer): the right limit of Δ²/q,
         // since Δ² grows only like 1/ρ² there while q grows like 1/ρ².
         let w = if q.is_finite() { 1.0 / q } else { 0.0 };
-        let c0 = b.d.iter().map(|d| d.norm_squared()).sum::<f64>() / m as f64;
+        let c0 = dot(&b.d, &b.d) / m as f64;
         let single = finite_or_zero(c0 * w);
         let mut long = single;
         for l in 1..=lags as usize {
-            let cl = (0..m - l).map(|j| b.d[j].dot(&b.d[j + l])).sum::<f64>() / (m - l) as f64;
+            let n3 = 3 * (m - l);
+            let cl = dot(&b.d[..n3], &b.d[3 * l..3 * l + n3]) / (m - l) as f64;
             let c = finite_or_zero(2.0 * cl * w);
             t.lags[l - 1].push(c);
             long += c;
@@ -366,6 +370,27 @@ fn run_block(cfg: &DrrConfig, prop: &Proposal, lags: u32, block: u64, n: u64) ->
         t.pair.push(long, single);
     }
     t
+}
+
+/// `Σ x_i y_i` with four partial sums, so the loop vectorizes (the lag correlations are a
+/// quarter of the estimator's arithmetic with 16 lags).
+#[inline]
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    let n = x.len().min(y.len());
+    let (x, y) = (&x[..n], &y[..n]);
+    let mut acc = [0.0; 4];
+    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    let (xr, yr) = (xc.remainder(), yc.remainder());
+    for (a, b) in xc.zip(yc) {
+        for i in 0..4 {
+            acc[i] += a[i] * b[i];
+        }
+    }
+    let mut tail = 0.0;
+    for (a, b) in xr.iter().zip(yr) {
+        tail += a * b;
+    }
+    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
 }
 
 #[inline]
