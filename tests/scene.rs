@@ -454,3 +454,65 @@ proptest! {
 fn full_scene_is_valid_and_round_trips() {
     assert_round_trip(&parse(FULL));
 }
+
+#[test]
+fn every_shipped_scenario_is_valid_and_round_trips() {
+    // The scenario files are part of the interface: each parses, validates and survives
+    // `to_toml` (including the `[measure.scan]` sweeps).
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/scenarios");
+    let mut n = 0;
+    for entry in std::fs::read_dir(dir).expect("scenarios/") {
+        let path = entry.unwrap().path();
+        if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+            continue;
+        }
+        let s = stir::scene::load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+        assert_round_trip(&s);
+        n += 1;
+    }
+    assert!(n >= 17, "found only {n} scenarios");
+}
+
+#[test]
+fn scan_tables_are_validated() {
+    let base = "version = 1\nname = \"s\"\n[swimmer]\nrun = { law = \"fixed\", length = 10.0 }\n[suspension]\ndensity = 1e-6\n[effects]\nfar_field = {}\n";
+    let ok = format!(
+        "{base}[measure.drr]\nsamples = 10\n[measure.scan]\nlambda_over_box = {{ log = [0.1, 1.0, 3] }}\nboxes = [100.0]\n"
+    );
+    let s = parse(&ok);
+    match s.measures.scan {
+        Some(stir::scene::Sweep::Boxes {
+            ref lambda_over_box,
+            ref boxes,
+            ref bcs,
+        }) => {
+            assert_eq!(lambda_over_box.len(), 3);
+            assert_eq!(boxes, &vec![100.0]);
+            assert_eq!(bcs.len(), 2);
+        }
+        ref other => panic!("{other:?}"),
+    }
+    assert_round_trip(&s);
+    for (body, fragment) in [
+        (
+            "[measure.scan]\nlambda = [1.0]\n".to_string(),
+            "measure.scan: needs [measure.drr]",
+        ),
+        (
+            "[measure.drr]\n[measure.scan]\nlambda = [1.0]\nlambda_over_box = [1.0]\nboxes = [10.0]\n".into(),
+            "exactly one of lambda_over_box, lambda",
+        ),
+        (
+            "[measure.drr]\n[measure.scan]\nlambda_over_box = [1.0]\nboxes = [1.5]\n".into(),
+            "measure.scan.boxes = 1.5",
+        ),
+        (
+            "[measure.drr]\n[measure.scan]\nlambda = [-1.0]\n".into(),
+            "measure.scan.lambda = -1",
+        ),
+    ] {
+        let text = format!("{base}{body}");
+        let e = stir::scene::parse_str(&text, "scan.toml").unwrap_err().to_string();
+        assert!(e.contains(fragment), "{e}");
+    }
+}
