@@ -342,6 +342,35 @@ impl Domain {
         }
     }
 
+    /// The two pieces of a periodic run that crosses exactly one face, once (the common leaving
+    /// run at `λ ≪ L`), bit-identical to the pieces [`Domain::fold_run`] visits, without the
+    /// visitor. `None` for every other run (other conventions, no crossing, edges and corners
+    /// within `1e-12 L`, several crossings, a start outside the cube or on a face pointing out,
+    /// `s` not finite and positive, NaN): the caller then folds it with [`Domain::fold_run`].
+    #[inline(always)]
+    pub fn fold_one_crossing(
+        &self,
+        p: &Vector3<f64>,
+        k: &Vector3<f64>,
+        s: f64,
+    ) -> Option<(Piece, Piece)> {
+        let l = self.side;
+        let h = self.half();
+        // These make `sanitize_len` and `fold_point` the identity, as `fold_periodic` needs.
+        let plain = (self.bc == Boundary::Periodic)
+            & (l > 0.0)
+            & l.is_finite()
+            & (s > 0.0)
+            & s.is_finite()
+            & (p.x.abs() <= h)
+            & (p.y.abs() <= h)
+            & (p.z.abs() <= h);
+        if !plain {
+            return None;
+        }
+        fold_periodic_single(p, k, s, h, l, MERGE_REL * l)
+    }
+
     /// The pieces of [`Domain::fold_run`], collected.
     pub fn fold_pieces(&self, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vec<Piece> {
         let mut v = Vec::new();
@@ -715,6 +744,100 @@ impl Domain {
             }
         }
     }
+}
+
+/// The periodic fold of the dominant leaving run at `λ ≪ L`, one that crosses exactly one face
+/// once: two pieces `[cur → face]` and `[−face → end]`. Applies when the earliest crossing time
+/// `t1` (axis `j`) lies in `(0, s)`, the next axis crosses after both `s` and `t1 + tol` (so no
+/// edge or corner merging), and axis `j` does not cross again before `s`. Returns `None`
+/// otherwise (or on NaN). Used by [`Domain::fold_one_crossing`], whose caller falls back to
+/// [`Domain::fold_run`].
+///
+/// The arithmetic is that of `fold_periodic`'s loop, so the pieces are bit-identical: before the crossing
+/// axis `i` is `cur_i + t k_i`, after it `−face_j + (t − t1) k_j`, clamped into the cube, with
+/// `face_j` as the end of the first piece and `−face_j` as the start of the second.
+#[inline(always)]
+fn fold_periodic_single(
+    cur: &Vector3<f64>,
+    k: &Vector3<f64>,
+    s: f64,
+    h: f64,
+    l: f64,
+    tol: f64,
+) -> Option<(Piece, Piece)> {
+    let mut first = [f64::INFINITY; 3];
+    let mut face = [0.0f64; 3];
+    let mut speed = [0.0f64; 3];
+    let mut finite = true;
+    for j in 0..3 {
+        // The loop's formulas, as selects (the sign of k_j is random).
+        let kj = k[j];
+        let a = kj.abs();
+        let sgn = 1.0f64.copysign(kj);
+        let moving = a > 0.0;
+        face[j] = sgn * h;
+        first[j] = if moving {
+            (h - sgn * cur[j]) / a
+        } else {
+            f64::INFINITY
+        };
+        speed[j] = a;
+        // NaN in `cur` or `k` (only from NaN input) goes to the careful path.
+        finite &= !cur[j].is_nan() & !kj.is_nan();
+    }
+    let t1 = first[0].min(first[1]).min(first[2]);
+    // The second-smallest time: the middle of the three (the max of the pairwise minima).
+    let t2 = first[0]
+        .min(first[1])
+        .max(first[1].min(first[2]))
+        .max(first[0].min(first[2]));
+    // The crossing axis (exactly one equals t1 when t2 > t1 + tol) must not cross again before
+    // `s`: the loop's next crossing is at `t1 + L/|k_j|`. Almost always `s |k_j| < L` by a
+    // margin that makes `L/|k_j| ≥ s` certain despite rounding (`t1 > 0`, so then
+    // `t1 + L/|k_j| ≥ s` too); only otherwise is the division done, exactly as in the loop.
+    let c = [first[0] == t1, first[1] == t1, first[2] == t1];
+    let a_max = speed[0].max(speed[1]).max(speed[2]);
+    let ok = finite & (t1 > 0.0) & (t1 < s) & (t2 >= s) & (t2 > t1 + tol);
+    if !ok {
+        return None;
+    }
+    let once = s * a_max <= l * (1.0 - 1e-15) || {
+        let a = if c[0] {
+            speed[0]
+        } else if c[1] {
+            speed[1]
+        } else {
+            speed[2]
+        };
+        t1 + l / a >= s
+    };
+    if !once {
+        return None;
+    }
+    let mut mid = *cur;
+    let mut start = *cur;
+    let mut end = *cur;
+    for j in 0..3 {
+        let kj = k[j];
+        let before_mid = (cur[j] + t1 * kj).clamp(-h, h);
+        let before_end = (cur[j] + s * kj).clamp(-h, h);
+        let after_end = (-face[j] + (s - t1) * kj).clamp(-h, h);
+        mid[j] = if c[j] { face[j] } else { before_mid };
+        start[j] = if c[j] { -face[j] } else { before_mid };
+        end[j] = if c[j] { after_end } else { before_end };
+    }
+    Some((
+        Piece {
+            start: *cur,
+            end: mid,
+            length: t1,
+        },
+        Piece {
+            start,
+            end,
+            length: s - t1,
+        },
+    ))
 }
 
 /// The periodic fold of the common short run, without a loop over crossings: when every axis

@@ -243,6 +243,14 @@ impl Pieces {
     /// [`run_effect`] folds it).
     #[inline]
     fn fold(&mut self, domain: &Domain, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) {
+        // The common run that crosses one face, inline (no visitor call, `p` in registers).
+        if let Some((a, b)) = domain.fold_one_crossing(p, k, s) {
+            self.x.extend_from_slice(&[a.start.x, b.start.x]);
+            self.y.extend_from_slice(&[a.start.y, b.start.y]);
+            self.z.extend_from_slice(&[a.start.z, b.start.z]);
+            self.len.extend_from_slice(&[a.length, b.length]);
+            return;
+        }
         domain.fold_run(p, k, s, |pc| {
             self.x.push(pc.start.x);
             self.y.push(pc.start.y);
@@ -380,11 +388,15 @@ fn finish_starts(
         for i in 0..nt {
             delta[i] = Vector3::new(dx[i], dy[i], dz[i]) * geo.kv;
         }
-        // Straight runs within ε: rare, so this branch is predicted.
-        for i in 0..nt {
-            if d2[i] < eps_sq {
-                delta[i] = Vector3::zeros();
-                excluded.push(i as u32);
+        // Straight runs within ε are rare: a vectorized count first, so the scalar pass that
+        // collects them runs only when there are some.
+        let near = d2.iter().map(|&d| u32::from(d < eps_sq)).sum::<u32>();
+        if near > 0 {
+            for i in 0..nt {
+                if d2[i] < eps_sq {
+                    delta[i] = Vector3::zeros();
+                    excluded.push(i as u32);
+                }
             }
         }
     }
