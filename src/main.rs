@@ -10,6 +10,7 @@ use clap::{Args, Parser, Subcommand};
 
 use stir::estimate::drr::{estimate_drr, DrrConfig, DrrResult};
 use stir::estimate::scan::{log_space, run_sweep, DrrRow, Sweep};
+use stir::scene::raw::toml_f;
 use stir::scene::{self, Scene};
 
 /// The scene `stir run` uses when no file is given (also `scenarios/quickstart.toml`).
@@ -303,17 +304,6 @@ fn drr_summary(cfg: &DrrConfig, r: &DrrResult) -> String {
     s
 }
 
-/// TOML spelling of an f64 (TOML writes `nan` and `inf`, Rust's Debug does not).
-fn toml_f64(x: f64) -> String {
-    if x.is_nan() {
-        "nan".into()
-    } else if x.is_infinite() {
-        if x > 0.0 { "inf" } else { "-inf" }.into()
-    } else {
-        format!("{x:?}")
-    }
-}
-
 /// The scene keys the flags map to, so that flag errors are the scene validator's errors,
 /// reported under the flag's name.
 const FLAG_KEYS: &[(&str, &str)] = &[
@@ -347,14 +337,14 @@ fn drr_scene_from_flags(
     let mut t = String::from("version = 1\nname = \"drr\"\n[swimmer]\n");
     t += &format!(
         "radius = {}\nspeed = {}\nbeta = {}\n",
-        toml_f64(m.radius),
-        toml_f64(m.speed),
-        toml_f64(m.beta)
+        toml_f(m.radius),
+        toml_f(m.speed),
+        toml_f(m.beta)
     );
     t += &format!(
         "run = {{ law = {:?}, length = {} }}\n",
         m.run_law,
-        toml_f64(lambda)
+        toml_f(lambda)
     );
     t += &match m.tumble.split_once(':') {
         None => format!("tumble = {{ law = {:?} }}\n", m.tumble),
@@ -367,17 +357,17 @@ fn drr_scene_from_flags(
     };
     t += &format!("[domain]\nbc = {bc:?}\n");
     if let Some(l) = box_side {
-        t += &format!("box = {}\n", toml_f64(l));
+        t += &format!("box = {}\n", toml_f(l));
     }
     t += "[suspension]\n";
     match (m.density, m.volume_fraction, m.swimmers) {
         (None, None, None) => t += "density = 1e-6\n",
         (d, v, s) => {
             if let Some(d) = d {
-                t += &format!("density = {}\n", toml_f64(d));
+                t += &format!("density = {}\n", toml_f(d));
             }
             if let Some(v) = v {
-                t += &format!("volume_fraction = {}\n", toml_f64(v));
+                t += &format!("volume_fraction = {}\n", toml_f(v));
             }
             if let Some(s) = s {
                 t += &format!("swimmers = {s}\n");
@@ -386,7 +376,7 @@ fn drr_scene_from_flags(
     }
     t += "[effects]\n";
     match m.exclusion {
-        Some(e) => t += &format!("far_field = {{ exclusion = {} }}\n", toml_f64(e)),
+        Some(e) => t += &format!("far_field = {{ exclusion = {} }}\n", toml_f(e)),
         None => t += "far_field = {}\n",
     }
     t += "[measure.drr]\n";
@@ -394,7 +384,7 @@ fn drr_scene_from_flags(
         t += &format!("samples = {s}\n");
     }
     if let Some(r) = m.rel_error {
-        t += &format!("rel_error = {}\n", toml_f64(r));
+        t += &format!("rel_error = {}\n", toml_f(r));
     }
     t += &match m.chain.parse::<i64>() {
         Ok(n) => format!("chain = {n}\n"),

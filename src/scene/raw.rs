@@ -733,7 +733,8 @@ fn inline(items: &[String]) -> String {
 
 /// A float in TOML: shortest round-trip digits, always with a `.` or an exponent so it reads
 /// back as a float (`nan`/`inf` spelled the TOML way, though a valid scene has none).
-fn toml_f(x: f64) -> String {
+/// Also used by the CLI, which writes its flags as scene text.
+pub fn toml_f(x: f64) -> String {
     if x.is_nan() {
         "nan".into()
     } else if x.is_infinite() {
