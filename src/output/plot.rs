@@ -137,34 +137,7 @@ pub fn plot_msd_loglog<S: AsRef<str>, L: AsRef<str>>(
             .y_label_formatter(&|v| fmt_tick(*v))
             .draw()
             .map_err(plot_err)?;
-        let mut any = false;
-        for (i, (label, v)) in pts.iter().enumerate() {
-            if v.is_empty() {
-                continue;
-            }
-            any = true;
-            let c = COLORS[i % COLORS.len()];
-            chart
-                .draw_series(LineSeries::new(
-                    v.iter().map(|p| (p.0, p.1)),
-                    c.stroke_width(2),
-                ))
-                .map_err(plot_err)?
-                .label(label.as_str())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
-                });
-            chart
-                .draw_series(v.iter().map(|p| Circle::new((p.0, p.1), 3, c.filled())))
-                .map_err(plot_err)?;
-            chart
-                .draw_series(
-                    v.iter()
-                        .filter(|p| p.3 > p.2)
-                        .map(|p| PathElement::new(vec![(p.0, p.2), (p.0, p.3)], c)),
-                )
-                .map_err(plot_err)?;
-        }
+        let any = draw_bars(&mut chart, &pts)?;
         if let (Some((label, s)), true) = (&line, any) {
             let s = *s;
             let n = 50;
@@ -275,6 +248,20 @@ where
             BLACK.stroke_width(1),
         ))
         .map_err(plot_err)?;
+    let any = draw_bars(&mut chart, pts)?;
+    finish(root, &mut chart, any)
+}
+
+/// Each non-empty series as a line, its points and its error bars, in the palette's colours;
+/// returns whether anything was drawn. Shared by both plots.
+fn draw_bars<'a, 'b: 'a, X, Y>(
+    chart: &mut ChartContext<'a, SVGBackend<'b>, Cartesian2d<X, Y>>,
+    pts: &[(String, Vec<Bar>)],
+) -> io::Result<bool>
+where
+    X: Ranged<ValueType = f64>,
+    Y: Ranged<ValueType = f64>,
+{
     let mut any = false;
     for (i, (label, v)) in pts.iter().enumerate() {
         if v.is_empty() {
@@ -301,7 +288,7 @@ where
             )
             .map_err(plot_err)?;
     }
-    finish(root, &mut chart, any)
+    Ok(any)
 }
 
 /// Legend, or a "no data" note when nothing could be drawn; then flush the backend.
