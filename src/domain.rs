@@ -354,6 +354,20 @@ impl Domain {
         k: &Vector3<f64>,
         s: f64,
     ) -> Option<(Piece, Piece)> {
+        let (a, b, ok) = self.fold_one_crossing_raw(p, k, s);
+        ok.then_some((a, b))
+    }
+
+    /// [`Domain::fold_one_crossing`] without branches, for loops over many runs that should
+    /// vectorize: the two pieces and whether they are the fold (when `false`, the pieces are
+    /// meaningless but finite for finite input, and the run must go to [`Domain::fold_run`]).
+    #[inline(always)]
+    pub fn fold_one_crossing_raw(
+        &self,
+        p: &Vector3<f64>,
+        k: &Vector3<f64>,
+        s: f64,
+    ) -> (Piece, Piece, bool) {
         let l = self.side;
         let h = self.half();
         // These make `sanitize_len` and `fold_point` the identity, as `fold_periodic` needs.
@@ -365,10 +379,8 @@ impl Domain {
             & (p.x.abs() <= h)
             & (p.y.abs() <= h)
             & (p.z.abs() <= h);
-        if !plain {
-            return None;
-        }
-        fold_periodic_single(p, k, s, h, l, MERGE_REL * l)
+        let (a, b, ok) = fold_periodic_single(p, k, s, h, l, MERGE_REL * l);
+        (a, b, plain & ok)
     }
 
     /// The pieces of [`Domain::fold_run`], collected.
@@ -749,9 +761,9 @@ impl Domain {
 /// The periodic fold of the dominant leaving run at `λ ≪ L`, one that crosses exactly one face
 /// once: two pieces `[cur → face]` and `[−face → end]`. Applies when the earliest crossing time
 /// `t1` (axis `j`) lies in `(0, s)`, the next axis crosses after both `s` and `t1 + tol` (so no
-/// edge or corner merging), and axis `j` does not cross again before `s`. Returns `None`
-/// otherwise (or on NaN). Used by [`Domain::fold_one_crossing`], whose caller falls back to
-/// [`Domain::fold_run`].
+/// edge or corner merging), and axis `j` does not cross again before `s`; the flag it returns
+/// says whether it applies (false on NaN too). Used by [`Domain::fold_one_crossing_raw`], whose
+/// caller falls back to [`Domain::fold_run`].
 ///
 /// The arithmetic is that of `fold_periodic`'s loop, so the pieces are bit-identical: before the crossing
 /// axis `i` is `cur_i + t k_i`, after it `−face_j + (t − t1) k_j`, clamped into the cube, with
@@ -764,7 +776,7 @@ fn fold_periodic_single(
     h: f64,
     l: f64,
     tol: f64,
-) -> Option<(Piece, Piece)> {
+) -> (Piece, Piece, bool) {
     let mut first = [f64::INFINITY; 3];
     let mut face = [0.0f64; 3];
     let mut speed = [0.0f64; 3];
@@ -798,22 +810,14 @@ fn fold_periodic_single(
     let c = [first[0] == t1, first[1] == t1, first[2] == t1];
     let a_max = speed[0].max(speed[1]).max(speed[2]);
     let ok = finite & (t1 > 0.0) & (t1 < s) & (t2 >= s) & (t2 > t1 + tol);
-    if !ok {
-        return None;
-    }
-    let once = s * a_max <= l * (1.0 - 1e-15) || {
-        let a = if c[0] {
-            speed[0]
-        } else if c[1] {
-            speed[1]
-        } else {
-            speed[2]
-        };
-        t1 + l / a >= s
+    let a = if c[0] {
+        speed[0]
+    } else if c[1] {
+        speed[1]
+    } else {
+        speed[2]
     };
-    if !once {
-        return None;
-    }
+    let once = (s * a_max <= l * (1.0 - 1e-15)) | (t1 + l / a >= s);
     let mut mid = *cur;
     let mut start = *cur;
     let mut end = *cur;
@@ -826,7 +830,7 @@ fn fold_periodic_single(
         start[j] = if c[j] { -face[j] } else { before_mid };
         end[j] = if c[j] { after_end } else { before_end };
     }
-    Some((
+    (
         Piece {
             start: *cur,
             end: mid,
@@ -837,7 +841,8 @@ fn fold_periodic_single(
             end,
             length: s - t1,
         },
-    ))
+        ok & once,
+    )
 }
 
 /// The periodic fold of the common short run, without a loop over crossings: when every axis

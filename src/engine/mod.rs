@@ -19,14 +19,14 @@
 //!   current point is added to the reported displacement (not to the state), so MSD(t) is exact
 //!   within the model at every output time.
 //! - **Pairs and frames.** Each run acts on each tracer as on a tracer held at its run-start
-//!   position (the paper's approximation, applied per run); its displacement is computed when the
-//!   run starts and applied at its end, so every (swimmer, tracer) pair stores its run-start
-//!   position and pending displacement. Periodic boxes form the pairs from lab positions by the
+//!   position (the paper's approximation, applied per run); every (swimmer, tracer) pair stores
+//!   only that run-start position, from which the displacement is computed and applied when the
+//!   run ends. Periodic boxes form the pairs from lab positions by the
 //!   minimum image; the antipodal convention is tracer-centred, so each tracer holds its own
 //!   swimmer frame, synchronised lazily with the tracer's motion: see [`state`].
-//! - **Exclusion** (`far_field.exclusion = ε`) is decided per whole run when it starts, as in
-//!   the fast estimator: a run whose folded path passes within `ε` of a tracer contributes
-//!   nothing to it.
+//! - **Exclusion** (`far_field.exclusion = ε`) is decided per whole run (its examined path is
+//!   known from its start), as in the fast estimator: a run whose folded path passes within `ε`
+//!   of a tracer contributes nothing to it.
 //! - **Effects** only run when the scene lists them: without `far_field` no swimmer state exists
 //!   and no pair is evaluated; without `thermal` no normal deviate is drawn. Thermal noise
 //!   (`thermal = { diffusivity = D_T }`) adds independent Gaussian increments of variance

@@ -28,11 +28,12 @@ use crate::stats::{fit_line, jackknife, Tally};
 pub struct Counters {
     /// Run ends processed.
     pub events: u64,
-    /// Tracer–run far-field evaluations: one per (run, tracer) when the run starts (the same
+    /// Tracer–run far-field evaluations: one per (run, tracer) when the run ends (the same
     /// evaluation decides its exclusion), plus one per (run in progress, tracer it is not
     /// excluded from) at each output time.
     pub pair_evaluations: u64,
-    /// (run, tracer) pairs excluded because the run passes within `ε` of the tracer.
+    /// (run, tracer) pairs excluded because the run passes within `ε` of the tracer: counted
+    /// when the run ends, or at the last output time for the runs still in progress.
     pub excluded_passes: u64,
     /// Thermal increments drawn (one per tracer per output interval, three axes each).
     pub thermal_increments: u64,

@@ -4,11 +4,11 @@
 //! This is the paper's approximation, made exact in the bookkeeping: run `ρ` of swimmer `j`
 //! displaces tracer `i` by `(κ/V)·run_effect(p_ij, k, s).delta`, where `p_ij` is the swimmer's
 //! position relative to the tracer **at the start of the run** and the tracer is held there
-//! for the whole run. The displacement is computed when the run starts (one kernel call or one
-//! fold, which also decides the exclusion), stored per pair, and applied to the tracer when the
-//! run ends (the event). Displacements of different runs add. This is exactly the integrand of the fast estimator (a uniform start
-//! relative to a fixed tracer, exclusion decided on the same path), so the two agree for any
-//! density, not only in the dilute limit.
+//! for the whole run. `p_ij` is stored when the run starts; the displacement (one kernel call
+//! or one fold, which also decides the exclusion) is computed from it and applied to the tracer
+//! when the run ends (the event). Displacements of different runs add. This is exactly the
+//! integrand of the fast estimator (a uniform start relative to a fixed tracer, exclusion
+//! decided on the same path), so the two agree for any density, not only in the dilute limit.
 //!
 //! Two tempting shortcuts break that agreement, and were measured to (in a periodic box
 //! `L = 100`, `N = 2000`, `λ = 5`, `ε = a`, where the fast estimator gives `D/D_bulk = 0.633`):
@@ -28,10 +28,13 @@
 //! - **Tracers** as a struct of arrays: the unwrapped displacement since `t = 0` (`ux, uy, uz`,
 //!   length) and, in a periodic box, the lab position wrapped into the cube `[−L/2, L/2]³`
 //!   (`x, y, z`).
-//! - **Swimmers**: direction `k`, current run length, run start time, and the tracers the current
-//!   run is excluded from.
-//! - **Pairs**: `p_ij`, swimmer `j` relative to tracer `i` at the start of `j`'s current run,
-//!   in tracer `i`'s cube (`N × T` vectors as three coordinate arrays, contiguous per swimmer).
+//! - **Swimmers**: direction `k`, current run length, its examined length (the part inside the
+//!   simulated interval) and start time.
+//! - **Pairs**: only `p_ij`, swimmer `j` relative to tracer `i` at the start of `j`'s current
+//!   run, in tracer `i`'s cube (`N × T` vectors as three coordinate arrays, contiguous per
+//!   swimmer). Displacements and exclusions are not stored: both follow from `p_ij` and the
+//!   run, and are computed when the run ends (or at an output time), which halves the memory
+//!   an event streams through compared with storing them at the run's start.
 //!   - *periodic*: swimmers also keep a lab position (their run start, wrapped into the cube);
 //!     at a run start `p_ij` is the minimum image of `x_j − x_i`. Both points lie in the cube,
 //!     so the difference lies in `[−L, L]³` and the minimum image is one compare per axis.
@@ -47,24 +50,27 @@
 //!     swimmers' directions and run clocks.
 //!
 //! # Exclusion
-//! Decided once per run, when it starts, over the run's whole path inside the simulated
-//! interval: if the folded path passes within `ε` of tracer `i`, the run contributes nothing to
-//! tracer `i`, neither at output times nor at its end. The part of a run beyond the last output
-//! time is never simulated and is not examined; the first run (already in progress at `t = 0`)
-//! is examined from `t = 0`; an infinite run is examined over the whole simulated interval.
+//! Decided per run over the run's whole path inside the simulated interval: if the folded path
+//! passes within `ε` of tracer `i`, the run contributes nothing to tracer `i`, neither at output
+//! times nor at its end. The part of a run beyond the last output time is never simulated and
+//! is not examined; the first run (already in progress at `t = 0`) is examined from `t = 0`;
+//! an infinite run is examined over the whole simulated interval. The decision is made where
+//! the displacement is computed (at the run's end, and at each output time for the runs in
+//! progress, from the same stored `p_ij` and the same examined length).
 //!
 //! # Fast path
 //! A run that stays in the tracer's cube (its end does; then, by convexity, so does the whole
 //! straight run) is one closed-form displacement plus the closest approach of one segment;
-//! otherwise one [`run_effect`] call folds it and returns both. An event is three passes over
-//! the tracers: add the stored displacement of the ending run and form the new run's pairs
-//! (stored as structure of arrays), evaluate the closed form on all of them in one
-//! vectorized [`run_displacement_batch`] call (equal, lane by lane, to
-//! [`run_displacement`](crate::kernel::far_field::run_displacement)), then fold the runs that
-//! leave the cube and decide the exclusions. In a periodic box the folds only collect their
-//! pieces ([`Domain::fold_run`]); all pieces of an event are then evaluated in one more batch
-//! call (`run_displacement_batch_lengths`) and summed per tracer in order, as [`run_effect`]
-//! sums them, so every result is bitwise the one the scalar path gives.
+//! otherwise it is folded. An event is a few vectorized passes over the tracers
+//! ([`run_effects`], then one pass that applies the result and stores the next run's pairs):
+//! the closed form on all pairs in one [`run_displacement_batch`] call (equal, lane by lane, to
+//! [`run_displacement`](crate::kernel::far_field::run_displacement)); a branch-free pass that
+//! finds the lanes whose run leaves the cube; then, in a periodic box, one branch-free pass
+//! that folds every run crossing one face once ([`Domain::fold_one_crossing_raw`]), with the
+//! rare others folded by [`Domain::fold_run`], and one more batch call over all their pieces
+//! (`run_displacement_batch_lengths`), summed per tracer in order, as [`run_effect`] sums
+//! them. Every result is bitwise the one [`run_effect`] gives (a unit test checks it pair by
+//! pair). In an antipodal box the leaving runs go through [`run_effect`] itself.
 
 use nalgebra::Vector3;
 use rand::RngExt;
@@ -194,7 +200,8 @@ impl Geometry {
 /// Structure-of-arrays scratch for the passes over the tracers, sized once (no allocation per
 /// event once the piece buffers have grown).
 struct Scratch {
-    /// The batch kernel's straight closed forms (units of `κ/V`).
+    /// The batch kernel's straight closed forms (units of `κ/V`); after [`run_effects`], each
+    /// tracer's whole displacement by the run (units of `κ/V`, zero when excluded).
     dx: Vec<f64>,
     dy: Vec<f64>,
     dz: Vec<f64>,
@@ -202,10 +209,11 @@ struct Scratch {
     d2: Vec<f64>,
     /// Lanes whose run leaves the cube, ascending (the first `n_out` entries are valid).
     out: Vec<u32>,
-    /// Periodic folds: the pieces of the runs that leave the cube, in order; lane `out[f]`
-    /// owns pieces `fold_first[f]..fold_first[f + 1]`.
+    /// Periodic folds: the pieces of the runs that leave the cube (lane `out[f]` is folded
+    /// lane `f`).
     pieces: Pieces,
-    fold_first: Vec<u32>,
+    /// [`run_effects`]' result: the tracers the run is excluded from, ascending.
+    excluded: Vec<u32>,
 }
 
 /// One swimmer's pairs `p_ij` (length), structure of arrays `[x, y, z]`, `T` each.
@@ -216,8 +224,14 @@ fn rel_at(rel: Rel, i: usize) -> Vector3<f64> {
     Vector3::new(rel[0][i], rel[1][i], rel[2][i])
 }
 
-/// Straight pieces of folded runs, structure of arrays: start (length), length (length), and
-/// the batch kernel's displacement (units of `κ/V`).
+/// Straight pieces of the folded runs of one pass (the lanes whose run leaves the cube),
+/// structure of arrays: start (length), length (length), the batch kernel's displacement
+/// (units of `κ/V`) and the closest approach² (length²).
+///
+/// Layout for `n` folded lanes: a run that crosses one face once (almost every leaving run at
+/// `λ ≪ L`) has its two pieces at `f` and `n + f`, written by one branch-free pass; any other
+/// run (several crossings, edges, corners) has its pieces from [`Domain::fold_run`] appended
+/// after `2n`, at `extra_a[f]..extra_b[f]`.
 #[derive(Default)]
 struct Pieces {
     x: Vec<f64>,
@@ -227,36 +241,73 @@ struct Pieces {
     dx: Vec<f64>,
     dy: Vec<f64>,
     dz: Vec<f64>,
-    /// Closest approach² of each piece (length²).
     d2: Vec<f64>,
+    /// `u32::MAX` for a one-crossing lane, else the first of its appended pieces.
+    extra_a: Vec<u32>,
+    extra_b: Vec<u32>,
+    /// Folded lanes in this pass.
+    n: usize,
 }
 
 impl Pieces {
-    fn clear(&mut self) {
-        self.x.clear();
-        self.y.clear();
-        self.z.clear();
-        self.len.clear();
-    }
-
-    /// Push the pieces of the periodic fold of `p → p + s k` ([`Domain::fold_run`], as
-    /// [`run_effect`] folds it).
-    #[inline]
-    fn fold(&mut self, domain: &Domain, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) {
-        // The common run that crosses one face, inline (no visitor call, `p` in registers).
-        if let Some((a, b)) = domain.fold_one_crossing(p, k, s) {
-            self.x.extend_from_slice(&[a.start.x, b.start.x]);
-            self.y.extend_from_slice(&[a.start.y, b.start.y]);
-            self.z.extend_from_slice(&[a.start.z, b.start.z]);
-            self.len.extend_from_slice(&[a.length, b.length]);
-            return;
+    /// Fold the runs `p → p + s k` of the lanes `out` (pairs `rel`), as [`run_effect`] folds
+    /// them: the pieces are bit-identical to those [`Domain::fold_run`] visits.
+    fn fold_all(&mut self, domain: &Domain, rel: Rel, out: &[u32], k: &Vector3<f64>, s: f64) {
+        let n = out.len();
+        self.n = n;
+        for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.len] {
+            v.clear();
+            v.resize(2 * n, 0.0);
         }
-        domain.fold_run(p, k, s, |pc| {
-            self.x.push(pc.start.x);
-            self.y.push(pc.start.y);
-            self.z.push(pc.start.z);
-            self.len.push(pc.length);
-        });
+        self.extra_a.clear();
+        self.extra_a.resize(n, 0);
+        self.extra_b.clear();
+        self.extra_b.resize(n, 0);
+        let [px, py, pz] = rel;
+        let (x, y, z, len) = (
+            &mut self.x[..2 * n],
+            &mut self.y[..2 * n],
+            &mut self.z[..2 * n],
+            &mut self.len[..2 * n],
+        );
+        // Gather the folded lanes' starts into the second-piece slots first, so that the
+        // branch-free pass below reads contiguous memory (and can vectorize).
+        for f in 0..n {
+            let i = out[f] as usize;
+            x[n + f] = px[i];
+            y[n + f] = py[i];
+            z[n + f] = pz[i];
+        }
+        let extra = &mut self.extra_a[..n];
+        for f in 0..n {
+            let p = Vector3::new(x[n + f], y[n + f], z[n + f]);
+            let (a, b, ok) = domain.fold_one_crossing_raw(&p, k, s);
+            x[f] = a.start.x;
+            y[f] = a.start.y;
+            z[f] = a.start.z;
+            len[f] = a.length;
+            x[n + f] = b.start.x;
+            y[n + f] = b.start.y;
+            z[n + f] = b.start.z;
+            len[n + f] = b.length;
+            extra[f] = if ok { u32::MAX } else { 0 };
+        }
+        for f in 0..n {
+            if self.extra_a[f] == u32::MAX {
+                continue;
+            }
+            // Not a one-crossing run: its two slots keep whatever the branch-free pass wrote
+            // (evaluated, never used), and its real pieces are appended.
+            let i = out[f] as usize;
+            self.extra_a[f] = self.len.len() as u32;
+            domain.fold_run(&rel_at(rel, i), k, s, |pc| {
+                self.x.push(pc.start.x);
+                self.y.push(pc.start.y);
+                self.z.push(pc.start.z);
+                self.len.push(pc.length);
+            });
+            self.extra_b[f] = self.len.len() as u32;
+        }
     }
 
     /// Every piece's closest approach² (length²), in one vectorizable pass.
@@ -269,14 +320,34 @@ impl Pieces {
         }
     }
 
-    /// Minimum of the closest approaches² of pieces `a..b` (as [`run_effect`] takes it).
+    /// Minimum of the closest approaches² of folded lane `f`'s pieces (as [`run_effect`] takes
+    /// it).
     #[inline]
-    fn min_dist(&self, a: usize, b: usize) -> f64 {
-        self.d2[a..b].iter().fold(f64::INFINITY, |m, &d| m.min(d))
+    fn lane_min(&self, f: usize) -> f64 {
+        let a = self.extra_a[f];
+        if a == u32::MAX {
+            f64::INFINITY.min(self.d2[f]).min(self.d2[self.n + f])
+        } else {
+            let b = self.extra_b[f] as usize;
+            self.d2[a as usize..b]
+                .iter()
+                .fold(f64::INFINITY, |m, &d| m.min(d))
+        }
     }
 
     /// Every piece's closed form, in one batch call.
     fn evaluate(&mut self, k: &Vector3<f64>) {
+        // Pad to whole SIMD blocks with copies of piece 0 (never read back), so that no piece
+        // takes the batch kernel's scalar tail.
+        let real = self.len.len();
+        if real > 0 {
+            let padded = real.div_ceil(8) * 8;
+            let (x, y, z, l) = (self.x[0], self.y[0], self.z[0], self.len[0]);
+            self.x.resize(padded, x);
+            self.y.resize(padded, y);
+            self.z.resize(padded, z);
+            self.len.resize(padded, l);
+        }
         let n = self.len.len();
         self.dx.resize(n, 0.0);
         self.dy.resize(n, 0.0);
@@ -293,12 +364,20 @@ impl Pieces {
         );
     }
 
-    /// Sum of the displacements of pieces `a..b`, in order (as [`run_effect`] sums them).
+    /// Sum of the displacements of folded lane `f`'s pieces, in order (as [`run_effect`] sums
+    /// them).
     #[inline]
-    fn sum(&self, a: usize, b: usize) -> Vector3<f64> {
+    fn lane_sum(&self, f: usize) -> Vector3<f64> {
+        let at = |i: usize| Vector3::new(self.dx[i], self.dy[i], self.dz[i]);
+        let a = self.extra_a[f];
         let mut d = Vector3::zeros();
-        for i in a..b {
-            d += Vector3::new(self.dx[i], self.dy[i], self.dz[i]);
+        if a == u32::MAX {
+            d += at(f);
+            d += at(self.n + f);
+        } else {
+            for i in a as usize..self.extra_b[f] as usize {
+                d += at(i);
+            }
         }
         d
     }
@@ -313,7 +392,7 @@ impl Scratch {
             d2: vec![0.0; nt],
             out: vec![0; nt],
             pieces: Pieces::default(),
-            fold_first: Vec::new(),
+            excluded: Vec::new(),
         }
     }
 
@@ -359,16 +438,17 @@ impl Scratch {
     }
 }
 
-/// Runs start along `k` with (simulated) length `s` from the pairs `rel`: store
-/// each pair's whole displacement of the tracer held at its run-start position (length,
-/// already times `κ/V`; zero when excluded) in `delta`, and the tracers whose folded path
-/// passes within `ε` (`eps_sq = ε²`) in `excluded`, ascending. A run that stays in the cube
-/// uses the batch result and one closest approach; one that leaves it is folded (periodic:
-/// [`Domain::fold_run`] with its pieces batch-evaluated; antipodal: [`run_effect`]), which
-/// decides both, exactly as [`run_effect`] and the fast estimator do.
-#[allow(clippy::too_many_arguments)]
+/// The effect of the run along `k` with (examined) length `s` from the pairs `rel` (swimmer
+/// relative to each tracer at the run's start) on every tracer held at its run-start
+/// position: each tracer's displacement (units of `κ/V`, so the caller's one multiplication by
+/// `κ/V` is fused into its pass over the tracers; zero when excluded) into `sc.dx, sc.dy,
+/// sc.dz`, and the tracers whose folded path passes within `ε` (`eps_sq = ε²`)
+/// into `sc.excluded`, ascending. A run that stays in the cube uses the batch result and one
+/// closest approach; one that leaves it is folded (periodic: [`Domain::fold_run`] with its
+/// pieces batch-evaluated; antipodal: [`run_effect`]), which decides both, exactly as
+/// [`run_effect`] and the fast estimator do.
 #[inline(always)]
-fn finish_starts(
+fn run_effects(
     domain: &Domain,
     geo: Geometry,
     rel: Rel,
@@ -376,69 +456,67 @@ fn finish_starts(
     k: &Vector3<f64>,
     s: f64,
     eps_sq: f64,
-    delta: &mut [Vector3<f64>],
-    excluded: &mut Vec<u32>,
 ) {
-    let nt = delta.len();
+    let nt = sc.dx.len();
+    sc.excluded.clear();
     sc.evaluate(rel, k, s);
     let n_out = sc.classify(rel, geo, k, s);
     {
-        let (dx, dy, dz) = (&sc.dx[..nt], &sc.dy[..nt], &sc.dz[..nt]);
+        let (dx, dy, dz) = (&mut sc.dx[..nt], &mut sc.dy[..nt], &mut sc.dz[..nt]);
         let d2 = &sc.d2[..nt];
-        for i in 0..nt {
-            delta[i] = Vector3::new(dx[i], dy[i], dz[i]) * geo.kv;
-        }
         // Straight runs within ε are rare: a vectorized count first, so the scalar pass that
         // collects them runs only when there are some.
         let near = d2.iter().map(|&d| u32::from(d < eps_sq)).sum::<u32>();
         if near > 0 {
             for i in 0..nt {
                 if d2[i] < eps_sq {
-                    delta[i] = Vector3::zeros();
-                    excluded.push(i as u32);
+                    dx[i] = 0.0;
+                    dy[i] = 0.0;
+                    dz[i] = 0.0;
+                    sc.excluded.push(i as u32);
                 }
             }
         }
     }
-    let n_straight_ex = excluded.len();
+    let n_straight_ex = sc.excluded.len();
     let periodic = domain.boundary() == Boundary::Periodic;
     let out = &sc.out[..n_out];
+    fn set(ex: &mut [f64], ey: &mut [f64], ez: &mut [f64], i: usize, d: Vector3<f64>) {
+        ex[i] = d.x;
+        ey[i] = d.y;
+        ez[i] = d.z;
+    }
     if periodic {
         // Fold every run that leaves the cube, then evaluate all pieces in two batch passes.
         let pc = &mut sc.pieces;
-        pc.clear();
-        sc.fold_first.clear();
-        for &i in out {
-            sc.fold_first.push(pc.len.len() as u32);
-            pc.fold(domain, &rel_at(rel, i as usize), k, s);
-        }
-        sc.fold_first.push(pc.len.len() as u32);
+        pc.fold_all(domain, rel, out, k, s);
         if n_out > 0 {
             pc.min_dists(k);
             pc.evaluate(k);
         }
         for (f, &i) in out.iter().enumerate() {
-            let (a, b) = (sc.fold_first[f] as usize, sc.fold_first[f + 1] as usize);
-            if pc.min_dist(a, b) < eps_sq {
-                delta[i as usize] = Vector3::zeros();
-                excluded.push(i);
+            let d = if pc.lane_min(f) < eps_sq {
+                sc.excluded.push(i);
+                Vector3::zeros()
             } else {
-                delta[i as usize] = pc.sum(a, b) * geo.kv;
-            }
+                pc.lane_sum(f)
+            };
+            set(&mut sc.dx, &mut sc.dy, &mut sc.dz, i as usize, d);
         }
     } else {
         for &i in out {
             let eff = run_effect(domain, &rel_at(rel, i as usize), k, s);
-            if eff.min_dist_sq < eps_sq {
-                delta[i as usize] = Vector3::zeros();
-                excluded.push(i);
+            let d = if eff.min_dist_sq < eps_sq {
+                sc.excluded.push(i);
+                Vector3::zeros()
             } else {
-                delta[i as usize] = eff.delta * geo.kv;
-            }
+                eff.delta
+            };
+            set(&mut sc.dx, &mut sc.dy, &mut sc.dz, i as usize, d);
         }
     }
-    if n_straight_ex > 0 && excluded.len() > n_straight_ex {
-        excluded.sort_unstable();
+    if n_straight_ex > 0 && sc.excluded.len() > n_straight_ex {
+        sc.excluded.sort_unstable();
     }
 }
 
@@ -446,19 +524,18 @@ fn finish_starts(
 struct FarField {
     /// Direction of each swimmer's current run.
     k: Vec<Vector3<f64>>,
-    /// Length of each swimmer's current run as simulated (length; ∞ for infinite runs).
+    /// Length of each swimmer's current run as drawn (length; ∞ for infinite runs).
     len: Vec<f64>,
+    /// The part of it inside the simulated interval, which decides its exclusion (length):
+    /// the whole run when it ends by the last output time.
+    exam: Vec<f64>,
     /// Start time of each swimmer's current run.
     t_start: Vec<f64>,
-    /// Tracers each swimmer's current run is excluded from, ascending.
-    excluded: Vec<Vec<u32>>,
     /// Periodic: each swimmer's run start, lab frame, wrapped into the cube. Empty otherwise.
     pos: Vec<Vector3<f64>>,
-    /// `p_ij` at `j`'s run start, index `j·T + i`, structure of arrays `[x, y, z]`.
+    /// `p_ij` at `j`'s run start, index `j·T + i`, structure of arrays `[x, y, z]`. The only
+    /// per-pair state: a run's displacements are computed from it when the run ends.
     rel: [Vec<f64>; 3],
-    /// Displacement (length) the current run of `j` will give tracer `i` when it ends, computed
-    /// when it starts (zero when excluded), index `j·T + i`.
-    delta: Vec<Vector3<f64>>,
     /// Antipodal: tracer displacement each pair was last synchronised with. Empty otherwise.
     stamp: Vec<Vector3<f64>>,
     queue: EventQueue,
@@ -534,11 +611,10 @@ pub fn simulate(plan: &Plan, r: u64) -> RealizationSums {
         let mut f = FarField {
             k,
             len,
+            exam: vec![0.0; n],
             t_start: vec![0.0; n],
-            excluded: vec![Vec::new(); n],
             pos: if periodic { pos } else { Vec::new() },
             rel,
-            delta: vec![Vector3::zeros(); n * nt],
             stamp: if periodic {
                 Vec::new()
             } else {
@@ -558,7 +634,7 @@ pub fn simulate(plan: &Plan, r: u64) -> RealizationSums {
             } else {
                 plan.speed * t_final
             };
-            f.start_initial(j, s, &plan.domain, geo, &mut counters);
+            f.exam[j] = s;
             if t_end <= t_final {
                 f.queue.push(t_end, j as u32);
             }
@@ -583,7 +659,7 @@ pub fn simulate(plan: &Plan, r: u64) -> RealizationSums {
     let mut vx = vec![0.0; nt];
     let mut vy = vec![0.0; nt];
     let mut vz = vec![0.0; nt];
-    for &t_out in &plan.times {
+    for (n_out, &t_out) in plan.times.iter().enumerate() {
         if let Some(f) = ff.as_mut() {
             while let Some(ev) = f.queue.pop_until(t_out) {
                 let j = ev.swimmer as usize;
@@ -619,7 +695,15 @@ pub fn simulate(plan: &Plan, r: u64) -> RealizationSums {
         vy.copy_from_slice(&tr.uy);
         vz.copy_from_slice(&tr.uz);
         if let Some(f) = ff.as_mut() {
-            f.add_partials(t_out, plan, geo, [&mut vx, &mut vy, &mut vz], &mut counters);
+            let last = n_out + 1 == plan.times.len();
+            f.add_partials(
+                t_out,
+                last,
+                plan,
+                geo,
+                [&mut vx, &mut vy, &mut vz],
+                &mut counters,
+            );
         }
         let mut acc = [0.0f64; 4];
         for i in 0..nt {
@@ -653,45 +737,10 @@ fn move_tracer(tr: &mut Tracers, i: usize, d: &Vector3<f64>, geo: Geometry, peri
 }
 
 impl FarField {
-    /// Exclusions and whole-run displacements of swimmer `j`'s first run (examined length
-    /// `s`), from the initial pairs.
-    fn start_initial(
-        &mut self,
-        j: usize,
-        s: f64,
-        domain: &Domain,
-        geo: Geometry,
-        counters: &mut Counters,
-    ) {
-        let nt = self.mask.len();
-        let k = self.k[j];
-        let base = j * nt;
-        let mut ex = Vec::new();
-        let r = base..base + nt;
-        let rel = [
-            &self.rel[0][r.clone()],
-            &self.rel[1][r.clone()],
-            &self.rel[2][r],
-        ];
-        finish_starts(
-            domain,
-            geo,
-            rel,
-            &mut self.sc,
-            &k,
-            s,
-            self.eps_sq,
-            &mut self.delta[base..base + nt],
-            &mut ex,
-        );
-        counters.pair_evaluations += nt as u64;
-        counters.excluded_passes += ex.len() as u64;
-        self.excluded[j] = ex;
-    }
-
-    /// Swimmer `j`'s run ends at `time`: apply its stored displacement to every tracer, tumble,
-    /// draw the next run, and in the same pass over the tracers set up the new run's pairs,
-    /// exclusions and displacements; schedule its end.
+    /// Swimmer `j`'s run ends at `time`: evaluate its displacement of every tracer (held at
+    /// its run-start position, from the stored pairs) and its exclusions, apply them, and in
+    /// the same pass over the tracers store the next run's pairs; tumble, draw the next run and
+    /// schedule its end.
     #[allow(clippy::too_many_arguments)]
     fn end_run(
         &mut self,
@@ -717,9 +766,6 @@ impl FarField {
             plan.speed * (t_final - time)
         };
         let domain = &plan.domain;
-        let mut excluded = std::mem::take(&mut self.excluded[j]);
-        excluded.clear();
-        let eps_sq = self.eps_sq;
         let base = j * nt;
         let [rx, ry, rz] = &mut self.rel;
         let (rx, ry, rz) = (
@@ -727,7 +773,20 @@ impl FarField {
             &mut ry[base..base + nt],
             &mut rz[base..base + nt],
         );
-        let delta = &mut self.delta[base..base + nt];
+        let sc = &mut self.sc;
+        run_effects(
+            domain,
+            geo,
+            [&*rx, &*ry, &*rz],
+            sc,
+            &k_old,
+            s_old,
+            self.eps_sq,
+        );
+        counters.pair_evaluations += nt as u64;
+        counters.excluded_passes += sc.excluded.len() as u64;
+        let (dx, dy, dz) = (&sc.dx[..nt], &sc.dy[..nt], &sc.dz[..nt]);
+        let kv = geo.kv;
         if self.periodic {
             let x = self.pos[j] + k_old * s_old;
             let x_new = Vector3::new(geo.wrap(x.x), geo.wrap(x.y), geo.wrap(x.z));
@@ -738,11 +797,11 @@ impl FarField {
             let (tx, ty, tz) = (&mut tr.x[..nt], &mut tr.y[..nt], &mut tr.z[..nt]);
             let mut crossed = false;
             for i in 0..nt {
-                let d = delta[i];
-                ux[i] += d.x;
-                uy[i] += d.y;
-                uz[i] += d.z;
-                let (x, y, z) = (tx[i] + d.x, ty[i] + d.y, tz[i] + d.z);
+                let (ex, ey, ez) = (dx[i] * kv, dy[i] * kv, dz[i] * kv);
+                ux[i] += ex;
+                uy[i] += ey;
+                uz[i] += ez;
+                let (x, y, z) = (tx[i] + ex, ty[i] + ey, tz[i] + ez);
                 crossed |= !geo.inside(&Vector3::new(x, y, z));
                 tx[i] = x;
                 ty[i] = y;
@@ -764,7 +823,8 @@ impl FarField {
         } else {
             let stamp = &mut self.stamp[base..base + nt];
             for i in 0..nt {
-                move_tracer(tr, i, &delta[i], geo, false);
+                let d = Vector3::new(dx[i] * kv, dy[i] * kv, dz[i] * kv);
+                move_tracer(tr, i, &d, geo, false);
                 let q = Vector3::new(rx[i], ry[i], rz[i]);
                 let e = q + k_old * s_old;
                 let end = if geo.inside(&e) {
@@ -778,23 +838,10 @@ impl FarField {
                 rz[i] = p.z;
             }
         }
-        finish_starts(
-            domain,
-            geo,
-            [&*rx, &*ry, &*rz],
-            &mut self.sc,
-            &k_new,
-            s_new,
-            eps_sq,
-            delta,
-            &mut excluded,
-        );
         counters.events += 1;
-        counters.pair_evaluations += nt as u64;
-        counters.excluded_passes += excluded.len() as u64;
-        self.excluded[j] = excluded;
         self.k[j] = k_new;
         self.len[j] = len_new;
+        self.exam[j] = s_new;
         self.t_start[j] = time;
         if ends_inside {
             self.queue.push(t_end, j as u32);
@@ -803,10 +850,12 @@ impl FarField {
 
     /// Add every run in progress at `t` (its part from its start to the swimmer's current point,
     /// evaluated on the tracer held at its run-start position) to the reported displacements
-    /// `v` (length). Nothing is applied to the state.
+    /// `v` (length). Nothing is applied to the state. `last`: `t` is the last output time, where
+    /// the runs in progress are examined for the only time, so their exclusions are counted.
     fn add_partials(
         &mut self,
         t: f64,
+        last: bool,
         plan: &Plan,
         geo: Geometry,
         v: [&mut Vec<f64>; 3],
@@ -816,20 +865,40 @@ impl FarField {
         let [vx, vy, vz] = v;
         for j in 0..self.k.len() {
             let s = (plan.speed * (t - self.t_start[j])).min(self.len[j]);
-            // Also skips a NaN length (never produced; kept out of the sums regardless).
-            if s.is_nan() || s <= 0.0 {
-                continue;
-            }
             let k = self.k[j];
-            for &i in &self.excluded[j] {
-                self.mask[i as usize] = 0.0;
-            }
             let r = j * nt..(j + 1) * nt;
             let rel = [
                 &self.rel[0][r.clone()],
                 &self.rel[1][r.clone()],
                 &self.rel[2][r],
             ];
+            // The exclusions are decided by the whole examined run; when the part in progress
+            // is the whole of it (at the last output time), that one evaluation is the result.
+            let exam = self.exam[j];
+            run_effects(&plan.domain, geo, rel, &mut self.sc, &k, exam, self.eps_sq);
+            if last {
+                counters.excluded_passes += self.sc.excluded.len() as u64;
+            }
+            // Also skips a NaN length (never produced; kept out of the sums regardless).
+            if s.is_nan() || s <= 0.0 {
+                continue;
+            }
+            counters.splits += 1;
+            counters.pair_evaluations += (nt - self.sc.excluded.len()) as u64;
+            if s == exam {
+                let sc = &self.sc;
+                let (dx, dy, dz) = (&sc.dx[..nt], &sc.dy[..nt], &sc.dz[..nt]);
+                let (vx, vy, vz) = (&mut vx[..nt], &mut vy[..nt], &mut vz[..nt]);
+                for i in 0..nt {
+                    vx[i] += dx[i] * geo.kv;
+                    vy[i] += dy[i] * geo.kv;
+                    vz[i] += dz[i] * geo.kv;
+                }
+                continue;
+            }
+            for &i in &self.sc.excluded {
+                self.mask[i as usize] = 0.0;
+            }
             self.sc.evaluate(rel, &k, s);
             let n_out = self.sc.classify(rel, geo, &k, s);
             {
@@ -848,14 +917,12 @@ impl FarField {
             }
             let periodic = self.periodic;
             let sc = &mut self.sc;
-            sc.pieces.clear();
-            sc.fold_first.clear();
-            for &i in &sc.out[..n_out] {
-                let i = i as usize;
-                if periodic {
-                    sc.fold_first.push(sc.pieces.len.len() as u32);
-                    sc.pieces.fold(&plan.domain, &rel_at(rel, i), &k, s);
-                } else {
+            if periodic {
+                sc.pieces
+                    .fold_all(&plan.domain, rel, &sc.out[..n_out], &k, s);
+            } else {
+                for &i in &sc.out[..n_out] {
+                    let i = i as usize;
                     let d = run_effect(&plan.domain, &rel_at(rel, i), &k, s).delta;
                     let w = self.mask[i] * geo.kv;
                     vx[i] += d.x * w;
@@ -865,22 +932,18 @@ impl FarField {
             }
             if periodic && n_out > 0 {
                 sc.pieces.evaluate(&k);
-                sc.fold_first.push(sc.pieces.len.len() as u32);
                 for (f, &i) in sc.out[..n_out].iter().enumerate() {
                     let i = i as usize;
-                    let (a, b) = (sc.fold_first[f] as usize, sc.fold_first[f + 1] as usize);
-                    let d = sc.pieces.sum(a, b);
+                    let d = sc.pieces.lane_sum(f);
                     let w = self.mask[i] * geo.kv;
                     vx[i] += d.x * w;
                     vy[i] += d.y * w;
                     vz[i] += d.z * w;
                 }
             }
-            for &i in &self.excluded[j] {
+            for &i in &self.sc.excluded {
                 self.mask[i as usize] = 1.0;
             }
-            counters.pair_evaluations += (nt - self.excluded[j].len()) as u64;
-            counters.splits += 1;
         }
     }
 }
@@ -906,5 +969,93 @@ fn sync(
     } else {
         let n = delta.norm();
         domain.run_end(p, &(-delta / n), n)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::rng::{stream, Purpose};
+
+    /// The engine's vectorized pass over the tracers ([`run_effects`]: batch kernel, branch-free
+    /// one-crossing folds, general folds, exclusions) gives, pair by pair, exactly what
+    /// [`run_effect`] gives, for runs from very short to several box sides, with starts on
+    /// faces, axis-aligned and diagonal directions, and runs that cut edges and corners.
+    #[test]
+    fn run_effects_equal_run_effect_pair_by_pair() {
+        let mut rng = stream(11, Purpose::SelfCheck, 0);
+        for bc in [Boundary::Periodic, Boundary::Antipodal] {
+            let side = 10.0;
+            let domain = Domain::new(bc, side);
+            let geo = Geometry {
+                side,
+                half: 0.5 * side,
+                kv: 0.7,
+            };
+            let nt = 203; // not a multiple of the SIMD block
+            let mut sc = Scratch::new(nt);
+            let eps_sq = 0.3f64 * 0.3;
+            let r3 = 1.0 / 3.0f64.sqrt();
+            let dirs = [
+                Vector3::new(1.0, 0.0, 0.0),
+                Vector3::new(0.0, -1.0, 0.0),
+                Vector3::new(r3, r3, r3),
+                Vector3::new(-r3, r3, -r3),
+            ];
+            for trial in 0..400 {
+                let k = if trial < dirs.len() {
+                    dirs[trial]
+                } else {
+                    unit_vector(&mut rng)
+                };
+                let s = side * [1e-9, 0.01, 0.2, 0.5, 1.0, 3.7][trial % 6];
+                let mut p: Vec<Vector3<f64>> = (0..nt)
+                    .map(|_| {
+                        Vector3::new(
+                            (rng.random::<f64>() - 0.5) * side,
+                            (rng.random::<f64>() - 0.5) * side,
+                            (rng.random::<f64>() - 0.5) * side,
+                        )
+                    })
+                    .collect();
+                // Starts on a face and on an edge, the tracer itself, a point on the path.
+                p[0].x = geo.half;
+                p[1].y = -geo.half;
+                p[1].z = geo.half;
+                p[2] = Vector3::zeros();
+                p[3] = -k * (0.5 * s);
+                let rel: [Vec<f64>; 3] = [
+                    p.iter().map(|q| q.x).collect(),
+                    p.iter().map(|q| q.y).collect(),
+                    p.iter().map(|q| q.z).collect(),
+                ];
+                run_effects(
+                    &domain,
+                    geo,
+                    [&rel[0], &rel[1], &rel[2]],
+                    &mut sc,
+                    &k,
+                    s,
+                    eps_sq,
+                );
+                let mut excluded = Vec::new();
+                for (i, q) in p.iter().enumerate() {
+                    let eff = run_effect(&domain, q, &k, s);
+                    let want = if eff.min_dist_sq < eps_sq {
+                        excluded.push(i as u32);
+                        Vector3::zeros()
+                    } else {
+                        eff.delta
+                    };
+                    let got = Vector3::new(sc.dx[i], sc.dy[i], sc.dz[i]);
+                    // Bitwise, up to the sign of zero.
+                    assert!(
+                        got == want,
+                        "{bc:?} trial {trial} lane {i}: {got:?} vs run_effect {want:?}"
+                    );
+                }
+                assert_eq!(sc.excluded, excluded, "{bc:?} trial {trial}");
+            }
+        }
     }
 }

@@ -32,10 +32,11 @@ use nalgebra::Vector3;
 /// checks compare `|p|²` with `R_ZERO²`, which must not underflow to zero.)
 const R_ZERO: f64 = 1e-150;
 
-/// Inside `[SCALE_LO, SCALE_HI]` the closed form cannot overflow (it forms `r⁶`), so the
-/// rescaling path is skipped.
-const SCALE_LO: f64 = 1e-45;
-const SCALE_HI: f64 = 1e45;
+/// Inside `[SCALE_LO, SCALE_HI]` the closed form neither overflows nor loses digits to
+/// subnormals (it forms `r⁷ ≤ (3·10⁴⁰)⁷`, and `r_min³ r_max⁴ ≥ 10⁻⁶⁰ (10⁻³⁰/2)⁷` on the
+/// lanes it accepts), so the rescaling path is skipped.
+const SCALE_LO: f64 = 1e-30;
+const SCALE_HI: f64 = 1e40;
 
 /// Stresslet velocity per unit dipole strength, `v/κ = (3 cos²θ − 1) r̂ / r²`, at the tracer, for
 /// a swimmer at relative position `p = x_swimmer − x_tracer` swimming along unit `k`.
@@ -92,7 +93,7 @@ pub fn run_displacement(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector3<f
     }
 }
 
-/// The closed form for moderately scaled inputs (`max(|p|∞, s)` in `[1e-45, 1e45]`).
+/// The closed form for moderately scaled inputs (`max(|p|∞, s)` in `[1e-30, 1e40]`).
 #[inline]
 fn run_displacement_scaled(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector3<f64> {
     // One formula for the scalar and the batch kernels: `lane` is the closed form.
@@ -144,12 +145,17 @@ pub(crate) fn lane(
     let rmin = if near_i { ri } else { rf };
     let rmax = if near_i { rf } else { ri };
     let sigma = zi + zf;
-    let inv_sum = 1.0 / (ri + rf);
+    let sum = ri + rf;
+    let cube = ri2 * ri * rf2 * rf;
+    // One division for both reciprocals `1/(r_i + r_f)` and `1/(r_i³ r_f³)`: divisions (with
+    // the two square roots) dominate the lane's cost, and this costs one extra rounding.
+    let t = 1.0 / (cube * sum);
+    let inv_sum = t * cube;
+    let w = t * sum;
     let q = ri2 + ri * rf + rf2;
     let ra = rmin;
     let za = if near_i { zi } else { zf };
     let ra3 = ra * ra * ra;
-    let w = 1.0 / (ri2 * ri * rf2 * rf);
     let dg = s * sigma * w * (ra3 - (za * za * q + ri2 * rf2) * inv_sum);
     let dh = s * w * (ra3 - za * sigma * q * inv_sum);
     // `x * 0 == 0` exactly when x is finite; NaN fails every comparison.
