@@ -457,9 +457,42 @@ fn run_effects(
     s: f64,
     eps_sq: f64,
 ) {
+    effects_or_exclusions::<true>(domain, geo, rel, sc, k, s, eps_sq);
+}
+
+/// Only the exclusions of [`run_effects`] (into `sc.excluded`), without evaluating a kernel:
+/// the closest approaches of the straight runs, and of the pieces of the folded ones. For the
+/// runs in progress at an output time, whose exclusion is decided by their whole examined path
+/// while only a part of it is evaluated.
+fn run_exclusions(
+    domain: &Domain,
+    geo: Geometry,
+    rel: Rel,
+    sc: &mut Scratch,
+    k: &Vector3<f64>,
+    s: f64,
+    eps_sq: f64,
+) {
+    effects_or_exclusions::<false>(domain, geo, rel, sc, k, s, eps_sq);
+}
+
+/// [`run_effects`] (`DISPLACE`) or [`run_exclusions`]: one body, so that both decide the
+/// exclusions identically.
+#[inline(always)]
+fn effects_or_exclusions<const DISPLACE: bool>(
+    domain: &Domain,
+    geo: Geometry,
+    rel: Rel,
+    sc: &mut Scratch,
+    k: &Vector3<f64>,
+    s: f64,
+    eps_sq: f64,
+) {
     let nt = sc.dx.len();
     sc.excluded.clear();
-    sc.evaluate(rel, k, s);
+    if DISPLACE {
+        sc.evaluate(rel, k, s);
+    }
     let n_out = sc.classify(rel, geo, k, s);
     {
         let (dx, dy, dz) = (&mut sc.dx[..nt], &mut sc.dy[..nt], &mut sc.dz[..nt]);
@@ -492,14 +525,18 @@ fn run_effects(
         pc.fold_all(domain, rel, out, k, s);
         if n_out > 0 {
             pc.min_dists(k);
-            pc.evaluate(k);
+            if DISPLACE {
+                pc.evaluate(k);
+            }
         }
         for (f, &i) in out.iter().enumerate() {
             let d = if pc.lane_min(f) < eps_sq {
                 sc.excluded.push(i);
                 Vector3::zeros()
-            } else {
+            } else if DISPLACE {
                 pc.lane_sum(f)
+            } else {
+                continue;
             };
             set(&mut sc.dx, &mut sc.dy, &mut sc.dz, i as usize, d);
         }
@@ -875,7 +912,12 @@ impl FarField {
             // The exclusions are decided by the whole examined run; when the part in progress
             // is the whole of it (at the last output time), that one evaluation is the result.
             let exam = self.exam[j];
-            run_effects(&plan.domain, geo, rel, &mut self.sc, &k, exam, self.eps_sq);
+            let whole = s == exam;
+            if whole {
+                run_effects(&plan.domain, geo, rel, &mut self.sc, &k, exam, self.eps_sq);
+            } else {
+                run_exclusions(&plan.domain, geo, rel, &mut self.sc, &k, exam, self.eps_sq);
+            }
             if last {
                 counters.excluded_passes += self.sc.excluded.len() as u64;
             }
@@ -885,7 +927,7 @@ impl FarField {
             }
             counters.splits += 1;
             counters.pair_evaluations += (nt - self.sc.excluded.len()) as u64;
-            if s == exam {
+            if whole {
                 let sc = &self.sc;
                 let (dx, dy, dz) = (&sc.dx[..nt], &sc.dy[..nt], &sc.dz[..nt]);
                 let (vx, vy, vz) = (&mut vx[..nt], &mut vy[..nt], &mut vz[..nt]);
@@ -1055,6 +1097,19 @@ mod tests {
                     );
                 }
                 assert_eq!(sc.excluded, excluded, "{bc:?} trial {trial}");
+                run_exclusions(
+                    &domain,
+                    geo,
+                    [&rel[0], &rel[1], &rel[2]],
+                    &mut sc,
+                    &k,
+                    s,
+                    eps_sq,
+                );
+                assert_eq!(
+                    sc.excluded, excluded,
+                    "{bc:?} trial {trial}: exclusions only"
+                );
             }
         }
     }
