@@ -47,6 +47,14 @@ fn bench(c: &mut Criterion) {
             "antipodal_L500_x1_chain4",
             config(Domain::antipodal(500.0), 500.0, 4),
         ),
+        (
+            "periodic_L500_x1_chain16",
+            config(Domain::periodic(500.0), 500.0, 16),
+        ),
+        (
+            "antipodal_L500_x1_chain16",
+            config(Domain::antipodal(500.0), 500.0, 16),
+        ),
     ];
     for (name, cfg) in cases {
         let runs = (1u64 << 20) * stir::estimate::drr::chain_runs(cfg.lags()) as u64;

@@ -3,8 +3,9 @@
 //! - `event_loop/periodic_λL=0.2`: one realization dominated by the per-event tracer loop
 //!   (1024 tracers, 64 swimmers, λ/L = 0.2, ε = a, two output times), one thread.
 //! - `realization/...`: a small whole realization with 16 output times, periodic and antipodal.
-//! - `two_threads/periodic_λL=0.2`: four realizations of the event-loop case on a 2-thread pool
-//!   (the target: ≥ 2×10⁸ evaluations/s on 2 cores).
+//! - `two_threads/periodic_λL=0.05`, `…=0.2`: the throughput scene of the README (16
+//!   realizations of 128 swimmers × 256 tracers, L = 100) on a 2-thread pool (the issue's
+//!   target: ≥ 2×10⁸ evaluations/s on 2 cores at λ/L ≤ 0.2).
 //! - `kernel_alone`: `far_field::run_displacement` (scalar) and `run_displacement_batch` (SoA,
 //!   vectorized) over the same 4096 stored positions, one run `(k, s = 20)`, for scale.
 //!
@@ -87,16 +88,21 @@ fn engine(c: &mut Criterion) {
         bench_plan(c, "realization", label, &plan);
     }
 
-    let evals = run_msd(&loop_scene, 1, 2, true)
-        .unwrap()
-        .counters
-        .pair_evaluations;
+    // The README's throughput scene (`scenarios/throughput_periodic.toml`): 16 realizations of
+    // 128 swimmers × 256 tracers (the pairs of one realization fit in L2), two output times,
+    // at λ/L = 0.05 and 0.2, on a 2-thread pool.
     let mut g = c.benchmark_group("two_threads");
     g.sample_size(10);
-    g.throughput(Throughput::Elements(evals));
-    g.bench_function("periodic_λL=0.2", |b| {
-        b.iter(|| black_box(run_msd(black_box(&loop_scene), 1, 2, true).unwrap()))
-    });
+    for (label, s) in [
+        ("periodic_λL=0.05", scene(Domain::periodic(100.0), 128, 256, 5.0, 2000.0, 2, 16)),
+        ("periodic_λL=0.2", scene(Domain::periodic(100.0), 128, 256, 20.0, 2000.0, 2, 16)),
+    ] {
+        let evals = run_msd(&s, 1, 2, true).unwrap().counters.pair_evaluations;
+        g.throughput(Throughput::Elements(evals));
+        g.bench_function(label, |b| {
+            b.iter(|| black_box(run_msd(black_box(&s), 1, 2, true).unwrap()))
+        });
+    }
     g.finish();
 
     let mut rng = stir::rng::stream(1, stir::rng::Purpose::SelfCheck, 0);

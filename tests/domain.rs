@@ -719,3 +719,39 @@ fn min_image_and_contains() {
     assert_eq!(Domain::new(Boundary::Unbounded, 3.0), Domain::unbounded());
     assert_eq!(Domain::antipodal(2.0).half(), 1.0);
 }
+
+/// Why the periodic `g(λ/L)` does not fall to zero as `λ/L → ∞` (README, "Box conventions"):
+/// in the minimum-image convention a run along a lattice direction crosses the cube along the
+/// same chord again and again, and every traversal kicks the tracer by the same amount, so
+/// the displacement grows linearly with the number of wraps. The kick is checked against
+/// quadrature of the stresslet velocity along one traversal (an independent path). In the
+/// antipodal convention the same run telescopes and stays bounded.
+#[test]
+fn periodic_lattice_runs_drift_while_antipodal_ones_stay_bounded() {
+    use stir::kernel::far_field::stresslet_velocity;
+    use stir::kernel::quadrature::{integrate_vec, QuadOptions};
+    let l = 10.0;
+    let h = 0.5 * l;
+    let k = Vector3::new(1.0, 0.0, 0.0);
+    let p = Vector3::new(-h, 1.3, -2.1);
+    // One traversal, face to face: the kick.
+    let opts = QuadOptions {
+        rel_tol: 1e-12,
+        ..QuadOptions::default()
+    };
+    let q = integrate_vec(|s| stresslet_velocity(&(p + k * s), &k), 0.0, l, &opts);
+    let kick = run_effect(&Domain::periodic(l), &p, &k, l).delta;
+    assert!(kick.norm() > 1e-3, "{kick:?}");
+    assert!((kick - q.value).norm() < 1e-10 * kick.norm(), "{kick:?} vs {:?}", q.value);
+    for wraps in [2u32, 7, 100] {
+        let s = l * f64::from(wraps);
+        let per = run_effect(&Domain::periodic(l), &p, &k, s);
+        assert_eq!(per.pieces, wraps, "one piece per traversal");
+        let want = kick * f64::from(wraps);
+        assert!((per.delta - want).norm() < 1e-12 * want.norm(), "{wraps}: {per:?}");
+        // Antipodal: re-entry at −p alternates two chords and the sum telescopes.
+        let anti = run_effect(&Domain::antipodal(l), &p, &k, s);
+        let bound = 2.0 * (2.0 / h); // |A_k| ≤ 2/|p| and every end lies at |p| ≥ h
+        assert!(anti.delta.norm() <= bound, "{wraps}: {anti:?}");
+    }
+}
