@@ -94,8 +94,14 @@ fn engine(c: &mut Criterion) {
     let mut g = c.benchmark_group("two_threads");
     g.sample_size(10);
     for (label, s) in [
-        ("periodic_λL=0.05", scene(Domain::periodic(100.0), 128, 256, 5.0, 2000.0, 2, 16)),
-        ("periodic_λL=0.2", scene(Domain::periodic(100.0), 128, 256, 20.0, 2000.0, 2, 16)),
+        (
+            "periodic_λL=0.05",
+            scene(Domain::periodic(100.0), 128, 256, 5.0, 2000.0, 2, 16),
+        ),
+        (
+            "periodic_λL=0.2",
+            scene(Domain::periodic(100.0), 128, 256, 20.0, 2000.0, 2, 16),
+        ),
     ] {
         let evals = run_msd(&s, 1, 2, true).unwrap().counters.pair_evaluations;
         g.throughput(Throughput::Elements(evals));

@@ -742,13 +742,20 @@ fn periodic_lattice_runs_drift_while_antipodal_ones_stay_bounded() {
     let q = integrate_vec(|s| stresslet_velocity(&(p + k * s), &k), 0.0, l, &opts);
     let kick = run_effect(&Domain::periodic(l), &p, &k, l).delta;
     assert!(kick.norm() > 1e-3, "{kick:?}");
-    assert!((kick - q.value).norm() < 1e-10 * kick.norm(), "{kick:?} vs {:?}", q.value);
+    assert!(
+        (kick - q.value).norm() < 1e-10 * kick.norm(),
+        "{kick:?} vs {:?}",
+        q.value
+    );
     for wraps in [2u32, 7, 100] {
         let s = l * f64::from(wraps);
         let per = run_effect(&Domain::periodic(l), &p, &k, s);
         assert_eq!(per.pieces, wraps, "one piece per traversal");
         let want = kick * f64::from(wraps);
-        assert!((per.delta - want).norm() < 1e-12 * want.norm(), "{wraps}: {per:?}");
+        assert!(
+            (per.delta - want).norm() < 1e-12 * want.norm(),
+            "{wraps}: {per:?}"
+        );
         // Antipodal: re-entry at −p alternates two chords and the sum telescopes.
         let anti = run_effect(&Domain::antipodal(l), &p, &k, s);
         let bound = 2.0 * (2.0 / h); // |A_k| ≤ 2/|p| and every end lies at |p| ≥ h

@@ -292,13 +292,13 @@ impl Pieces {
             len[n + f] = b.length;
             extra[f] = if ok { u32::MAX } else { 0 };
         }
-        for f in 0..n {
+        for (f, &i) in out.iter().enumerate() {
             if self.extra_a[f] == u32::MAX {
                 continue;
             }
             // Not a one-crossing run: its two slots keep whatever the branch-free pass wrote
             // (evaluated, never used), and its real pieces are appended.
-            let i = out[f] as usize;
+            let i = i as usize;
             self.extra_a[f] = self.len.len() as u32;
             domain.fold_run(&rel_at(rel, i), k, s, |pc| {
                 self.x.push(pc.start.x);
