@@ -317,6 +317,41 @@ fn thermal_noise_adds_its_diffusivity() {
     assert_eq!(alone.counters.splits, 0);
 }
 
+/// Honest error bars for the engine's `D`: with thermal noise alone the exact answer is
+/// `D = D_T` (free diffusion, MSD = 6 D_T t), so the nominal 95% interval
+/// `d ± t(0.975, R − 1) · d_stderr` (jackknife over R realizations) must cover `D_T` in about 95%
+/// of independent seeds. 1000 seeds: binomial σ = 0.7%, so [93%, 97%] is ±2.9σ.
+#[test]
+fn engine_error_bars_cover_the_exact_thermal_diffusivity() {
+    let mut s = scene(
+        Domain::periodic(40.0),
+        0,
+        20,
+        RunLaw::Fixed(2.0),
+        None,
+        10.0,
+        8,
+        16,
+    );
+    let d_t = 0.37;
+    s.effects.thermal = Some(Thermal { diffusivity: d_t });
+    let seeds = 1000;
+    let q = stir::stats::student_t_quantile(0.05, 15.0);
+    let mut covered = 0;
+    for seed in 0..seeds {
+        let r = run_msd(&s, 1000 + seed, 1, true).unwrap();
+        let f = r.fit.expect("fit");
+        let se = f.d_stderr.expect("stderr");
+        assert!(se.is_finite() && se > 0.0, "seed {seed}: {f:?}");
+        if (f.d - d_t).abs() <= q * se {
+            covered += 1;
+        }
+    }
+    let c = f64::from(covered) / seeds as f64;
+    eprintln!("engine 95% interval coverage over {seeds} seeds: {c:.3}");
+    assert!((0.93..=0.97).contains(&c), "coverage {c}");
+}
+
 #[test]
 fn identical_output_on_one_and_two_threads() {
     for domain in [Domain::periodic(12.0), Domain::antipodal(12.0)] {
