@@ -447,39 +447,14 @@ impl Scratch {
 /// closest approach; one that leaves it is folded (periodic: [`Domain::fold_run`] with its
 /// pieces batch-evaluated; antipodal: [`run_effect`]), which decides both, exactly as
 /// [`run_effect`] and the fast estimator do.
-#[inline(always)]
-fn run_effects(
-    domain: &Domain,
-    geo: Geometry,
-    rel: Rel,
-    sc: &mut Scratch,
-    k: &Vector3<f64>,
-    s: f64,
-    eps_sq: f64,
-) {
-    effects_or_exclusions::<true>(domain, geo, rel, sc, k, s, eps_sq);
-}
-
-/// Only the exclusions of [`run_effects`] (into `sc.excluded`), without evaluating a kernel:
-/// the closest approaches of the straight runs, and of the pieces of the folded ones. For the
-/// runs in progress at an output time, whose exclusion is decided by their whole examined path
-/// while only a part of it is evaluated.
-fn run_exclusions(
-    domain: &Domain,
-    geo: Geometry,
-    rel: Rel,
-    sc: &mut Scratch,
-    k: &Vector3<f64>,
-    s: f64,
-    eps_sq: f64,
-) {
-    effects_or_exclusions::<false>(domain, geo, rel, sc, k, s, eps_sq);
-}
-
-/// [`run_effects`] (`DISPLACE`) or [`run_exclusions`]: one body, so that both decide the
+///
+/// With `DISPLACE = false` only the exclusions are decided, without evaluating a kernel (the
+/// closest approaches of the straight runs and of the folded pieces; `sc.dx..` are then
+/// meaningless): for the runs in progress at an output time, whose exclusion is decided by their
+/// whole examined path while only a part of it is evaluated. One body, so both decide the
 /// exclusions identically.
 #[inline(always)]
-fn effects_or_exclusions<const DISPLACE: bool>(
+fn run_effects<const DISPLACE: bool>(
     domain: &Domain,
     geo: Geometry,
     rel: Rel,
@@ -811,7 +786,7 @@ impl FarField {
             &mut rz[base..base + nt],
         );
         let sc = &mut self.sc;
-        run_effects(
+        run_effects::<true>(
             domain,
             geo,
             [&*rx, &*ry, &*rz],
@@ -914,9 +889,9 @@ impl FarField {
             let exam = self.exam[j];
             let whole = s == exam;
             if whole {
-                run_effects(&plan.domain, geo, rel, &mut self.sc, &k, exam, self.eps_sq);
+                run_effects::<true>(&plan.domain, geo, rel, &mut self.sc, &k, exam, self.eps_sq);
             } else {
-                run_exclusions(&plan.domain, geo, rel, &mut self.sc, &k, exam, self.eps_sq);
+                run_effects::<false>(&plan.domain, geo, rel, &mut self.sc, &k, exam, self.eps_sq);
             }
             if last {
                 counters.excluded_passes += self.sc.excluded.len() as u64;
@@ -1071,7 +1046,7 @@ mod tests {
                     p.iter().map(|q| q.y).collect(),
                     p.iter().map(|q| q.z).collect(),
                 ];
-                run_effects(
+                run_effects::<true>(
                     &domain,
                     geo,
                     [&rel[0], &rel[1], &rel[2]],
@@ -1097,7 +1072,7 @@ mod tests {
                     );
                 }
                 assert_eq!(sc.excluded, excluded, "{bc:?} trial {trial}");
-                run_exclusions(
+                run_effects::<false>(
                     &domain,
                     geo,
                     [&rel[0], &rel[1], &rel[2]],
