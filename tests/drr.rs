@@ -283,10 +283,10 @@ fn box_limits_for_both_conventions() {
         (a - b).abs() < 4.0 * se,
         "x·g(x): {a} at 10, {b} at 1000 (σ {se})"
     );
-    // λ/L → ∞, periodic: g falls from λ/L = 1 to 100 but far more slowly than 1/x, and levels
-    // off near 0.05 (README): the minimum-image field jumps at the cube faces, each crossing
-    // kicks the tracer, and near-lattice directions drift (tests/domain.rs shows the drift of
-    // a lattice run). Assert the decrease we can resolve within the test budget.
+    // λ/L → ∞, periodic: g falls from λ/L = 1 to 100 but far more slowly than 1/x (README: still
+    // 0.0485 at 1000): the minimum-image field jumps at the cube faces, each crossing kicks the
+    // tracer, and near-lattice directions drift (tests/domain.rs shows the drift of a lattice
+    // run). Assert the decrease we can resolve within the test budget.
     let p = |x: f64, n: u64| {
         estimate_drr(&config(Domain::periodic(100.0), x * 100.0, 0.0, n, 53)).ratio
     };
