@@ -62,7 +62,7 @@
 //! A run that stays in the tracer's cube (its end does; then, by convexity, so does the whole
 //! straight run) is one closed-form displacement plus the closest approach of one segment;
 //! otherwise it is folded. An event is a few vectorized passes over the tracers
-//! ([`run_effects`], then one pass that applies the result and stores the next run's pairs):
+//! (`run_effects`, then one pass that applies the result and stores the next run's pairs):
 //! the closed form on all pairs in one [`run_displacement_batch`] call (equal, lane by lane, to
 //! [`run_displacement`](crate::kernel::far_field::run_displacement)); a branch-free pass that
 //! finds the lanes whose run leaves the cube; then, in a periodic box, one branch-free pass

@@ -55,7 +55,7 @@ pub fn stresslet_velocity(p: &Vector3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
 }
 
 /// `A_k(p) = (k + p̂ (k·p̂)) / |p|`, the Oseen tensor contracted with `k`. Units: 1/length.
-/// Even in `p`. Returns zero for `|p| < 1e-150` (see [`R_ZERO`]).
+/// Even in `p`. Returns zero for `|p| < 1e-150` (the `R_ZERO` threshold).
 #[inline]
 // `!(r2 >= …)` on purpose: NaN takes the zero branch.
 #[allow(clippy::neg_cmp_op_on_partial_ord)]

@@ -1,4 +1,4 @@
-//! Scenes: TOML text → raw serde structs ([`raw`]) → validated, typed [`Scene`] ([`validate`]).
+//! Scenes: TOML text → raw serde structs ([`raw`]) → validated, typed [`Scene`] ([`validate()`]).
 //!
 //! Nothing runs until the whole scene has been validated. Every error names the file, the key,
 //! the value and the allowed range ([`SceneError`]).

@@ -765,7 +765,7 @@ impl Ctx<'_> {
     }
 }
 
-/// The inverse of [`validate`]: `scene` as a fully explicit [`RawScene`] (every default
+/// The inverse of [`validate()`]: `scene` as a fully explicit [`RawScene`] (every default
 /// written out) that validates back to an equal `Scene`.
 ///
 /// Two values are stored converted (the tumble angle in radians, a volume fraction as a
