@@ -6,6 +6,8 @@
 //! - `two_threads/periodic_λL=0.05`, `…=0.2`: the throughput scene of the README (16
 //!   realizations of 128 swimmers × 256 tracers, L = 100) on a 2-thread pool (the issue's
 //!   target: ≥ 2×10⁸ evaluations/s on 2 cores at λ/L ≤ 0.2).
+//! - `periodic_kernel/…`: the engine's per-event far-field pass alone ([`KernelPass`]: kernel,
+//!   periodic folds, exclusion) on one thread and on two, at λ/L = 0.05 and 0.2.
 //! - `kernel_alone`: `far_field::run_displacement` (scalar) and `run_displacement_batch` (SoA,
 //!   vectorized) over the same 4096 stored positions, one run `(k, s = 20)`, for scale.
 //!
@@ -18,7 +20,7 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::Vector3;
 use rand::RngExt;
 use stir::domain::Domain;
-use stir::engine::state::{simulate, Plan};
+use stir::engine::state::{simulate, KernelPass, Plan};
 use stir::engine::{plan_from_scene, run_msd};
 use stir::scene::{
     Effects, FarField, Measures, MsdMeasure, RunSettings, Scene, Suspension, SuspensionKey,
@@ -111,6 +113,8 @@ fn engine(c: &mut Criterion) {
     }
     g.finish();
 
+    periodic_kernel(c);
+
     let mut rng = stir::rng::stream(1, stir::rng::Purpose::SelfCheck, 0);
     let ps: Vec<Vector3<f64>> = (0..4096)
         .map(|_| Vector3::new(rng.random(), rng.random(), rng.random()) * 100.0)
@@ -153,6 +157,93 @@ fn engine(c: &mut Criterion) {
             black_box((&dx, &dy, &dz));
         })
     });
+    g.finish();
+}
+
+/// One thread's share of the periodic-kernel bench: `RUNS` runs (one per swimmer, random
+/// directions) over `TRACERS` tracers, pairs uniform in the cube as the engine's minimum-image
+/// pairs are, and the engine's own per-event pass ([`KernelPass`]) to apply them.
+struct KernelBlock {
+    pass: KernelPass,
+    rel: [Vec<f64>; 3],
+    k: Vec<Vector3<f64>>,
+    s: f64,
+}
+
+/// Swimmers and tracers per block: the throughput scene's realization (its pairs, 786 KB,
+/// stay in L2 as an engine thread's do).
+const RUNS: usize = 128;
+const TRACERS: usize = 256;
+/// Passes over its block per thread and iteration of the 2-thread bench.
+const REPS: usize = 8;
+
+impl KernelBlock {
+    fn new(side: f64, s: f64, seed: u64) -> KernelBlock {
+        let mut rng = stir::rng::stream(seed, stir::rng::Purpose::SelfCheck, 1);
+        let mut rel = [Vec::new(), Vec::new(), Vec::new()];
+        for v in rel.iter_mut() {
+            *v = (0..RUNS * TRACERS)
+                .map(|_| (rng.random::<f64>() - 0.5) * side)
+                .collect();
+        }
+        let k = (0..RUNS)
+            .map(|_| stir::swimmer::unit_vector(&mut rng))
+            .collect();
+        KernelBlock {
+            pass: KernelPass::new(Domain::periodic(side), TRACERS, 1.0),
+            rel,
+            k,
+            s,
+        }
+    }
+
+    /// Every run once; returns a checksum so nothing is optimized away.
+    fn run(&mut self) -> f64 {
+        let mut acc = 0.0;
+        for (j, k) in self.k.iter().enumerate() {
+            let r = j * TRACERS..(j + 1) * TRACERS;
+            self.pass.apply(
+                &self.rel[0][r.clone()],
+                &self.rel[1][r.clone()],
+                &self.rel[2][r],
+                k,
+                self.s,
+            );
+            acc += self.pass.displacements()[0][j % TRACERS];
+        }
+        acc
+    }
+}
+
+/// `periodic_kernel/…`: the engine's far-field pass of an event ([`KernelPass`], the function
+/// every event calls: batch kernel, classification, periodic folds, exclusion) on its own, in
+/// a periodic box L = 100 with ε = a, at λ/L = 0.05 and 0.2, on one thread and on a 2-thread
+/// pool (one block per thread, `rayon::join`, `REPS` passes each). Compare with `kernels/bare_arithmetic`.
+fn periodic_kernel(c: &mut Criterion) {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap();
+    let mut g = c.benchmark_group("periodic_kernel");
+    for lambda in [5.0, 20.0] {
+        let ratio = lambda / 100.0;
+        let mut one = KernelBlock::new(100.0, lambda, 1);
+        g.throughput(Throughput::Elements((RUNS * TRACERS) as u64));
+        g.bench_function(format!("one_thread_λL={ratio}"), |b| {
+            b.iter(|| black_box(one.run()))
+        });
+        let (mut a, mut bb) = (
+            KernelBlock::new(100.0, lambda, 2),
+            KernelBlock::new(100.0, lambda, 3),
+        );
+        // Each thread repeats its block, as an engine thread runs event after event on its
+        // realization's pairs, so that the fork and join cost nothing in comparison.
+        let reps = |blk: &mut KernelBlock| (0..REPS).map(|_| blk.run()).sum::<f64>();
+        g.throughput(Throughput::Elements((2 * REPS * RUNS * TRACERS) as u64));
+        g.bench_function(format!("two_threads_λL={ratio}"), |b| {
+            b.iter(|| black_box(pool.install(|| rayon::join(|| reps(&mut a), || reps(&mut bb)))))
+        });
+    }
     g.finish();
 }
 

@@ -512,11 +512,7 @@ impl Domain {
             let sgn = 1.0f64.copysign(kj);
             let moving = a > 0.0;
             face[j] = sgn * h;
-            next[j] = if moving {
-                (h - sgn * cur[j]) / a
-            } else {
-                f64::INFINITY
-            };
+            next[j] = exit_time(cur[j], kj, h, 1.0 / a);
             step[j] = if moving { l / a } else { f64::INFINITY };
             first[j] = next[j];
         }
@@ -786,13 +782,8 @@ fn fold_periodic_single(
         let kj = k[j];
         let a = kj.abs();
         let sgn = 1.0f64.copysign(kj);
-        let moving = a > 0.0;
         face[j] = sgn * h;
-        first[j] = if moving {
-            (h - sgn * cur[j]) / a
-        } else {
-            f64::INFINITY
-        };
+        first[j] = exit_time(cur[j], kj, h, 1.0 / a);
         speed[j] = a;
         // NaN in `cur` or `k` (only from NaN input) goes to the careful path.
         finite &= !cur[j].is_nan() & !kj.is_nan();
@@ -942,6 +933,24 @@ fn fold_periodic_once<F: FnMut(&Piece)>(
         length: s - times[n],
     });
     Some(end)
+}
+
+/// Distance (length) along axis `j` from coordinate `x` (in `[−h, h]`) to the face the
+/// direction component `kj` moves it to, `(h − sgn(kj) x) / |kj|`, as a multiplication by
+/// `inv_a = 1/|kj|` (`∞` when `kj = 0`). The one formula of the first crossing times: the
+/// periodic fold and the event engine's classification (which computes `inv_a` once per run
+/// for all its tracers, where a division per tracer and axis would dominate) both call it, so
+/// they agree bitwise on where a run first leaves the cube.
+#[inline(always)]
+pub fn exit_time(x: f64, kj: f64, h: f64, inv_a: f64) -> f64 {
+    // Selects rather than a branch on the sign of k_j (random, so it would mispredict).
+    // `h − sgn x` is `h − x` or `h + x` exactly.
+    let sgn = 1.0f64.copysign(kj);
+    if kj.abs() > 0.0 {
+        (h - sgn * x) * inv_a
+    } else {
+        f64::INFINITY
+    }
 }
 
 /// `x` wrapped into `[−L/2, L/2)` by one rounding-safe shift.

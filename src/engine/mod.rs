@@ -56,9 +56,9 @@ pub use state::Plan;
 use crate::domain::Boundary;
 use crate::scene::Scene;
 
-/// Each (swimmer, tracer) pair stores its run-start position and the pending run displacement
-/// (48 bytes; 72 with the antipodal stamp); above this many pairs per box the run is refused
-/// rather than exhausting memory (each worker thread holds one box).
+/// Each (swimmer, tracer) pair stores its run-start position (24 bytes; 48 with the antipodal
+/// stamp); above this many pairs per box the run is refused rather than exhausting memory
+/// (each worker thread holds one box).
 pub const MAX_PAIRS: u64 = 10_000_000;
 
 /// Command-line options of `stir run` that the engine honours.

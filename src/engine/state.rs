@@ -62,15 +62,25 @@
 //! A run that stays in the tracer's cube (its end does; then, by convexity, so does the whole
 //! straight run) is one closed-form displacement plus the closest approach of one segment;
 //! otherwise it is folded. An event is a few vectorized passes over the tracers
-//! (`run_effects`, then one pass that applies the result and stores the next run's pairs):
-//! the closed form on all pairs in one [`run_displacement_batch`] call (equal, lane by lane, to
-//! [`run_displacement`](crate::kernel::far_field::run_displacement)); a branch-free pass that
-//! finds the lanes whose run leaves the cube; then, in a periodic box, one branch-free pass
-//! that folds every run crossing one face once ([`Domain::fold_one_crossing_raw`]), with the
-//! rare others folded by [`Domain::fold_run`], and one more batch call over all their pieces
-//! (`run_displacement_batch_lengths`), summed per tracer in order, as [`run_effect`] sums
-//! them. Every result is bitwise the one [`run_effect`] gives (a unit test checks it pair by
-//! pair). In an antipodal box the leaving runs go through [`run_effect`] itself.
+//! (`run_effects`, then one pass that applies the result and stores the next run's pairs).
+//! - **Periodic.** A branch-free pass finds each lane's *first piece*: the whole run when its
+//!   end stays in the cube, else its part up to the first face (the exit times are
+//!   [`exit_time`]'s multiplications by `1/|k_j|`, computed once per run), and compacts the
+//!   lanes that leave. One [`run_displacement_batch_lengths`] call evaluates every lane's first
+//!   piece. A second branch-free pass folds the runs that cross one face once
+//!   ([`Domain::fold_one_crossing_raw`]; their second piece), the rare others are folded by
+//!   [`Domain::fold_run`] (their pieces after the first), and one more batch call evaluates
+//!   all those pieces. Each tracer's pieces are summed in order, as [`run_effect`] sums them.
+//!   Evaluating the first piece in the main batch, rather than the straight run (wasted for a
+//!   leaving lane) and then both pieces, saves one kernel call per leaving lane: 10% of an
+//!   event at `λ/L = 0.2`.
+//! - **Antipodal.** The closed form on all pairs in one [`run_displacement_batch`] call, a
+//!   branch-free pass that finds the lanes whose run leaves the cube, and [`run_effect`] itself
+//!   for those.
+//!
+//! Every batch lane equals [`run_displacement`](crate::kernel::far_field::run_displacement),
+//! and every result is bitwise the one [`run_effect`] gives (a unit test checks it pair by
+//! pair).
 
 use nalgebra::Vector3;
 use rand::RngExt;
@@ -78,7 +88,7 @@ use rand_distr::StandardNormal;
 
 use super::msd::{Counters, RealizationSums};
 use super::queue::EventQueue;
-use crate::domain::{segment_min_dist_sq, Boundary, Domain};
+use crate::domain::{exit_time, segment_min_dist_sq, Boundary, Domain};
 use crate::kernel::far_field::{run_displacement_batch, run_displacement_batch_lengths};
 use crate::rng::{stream, Purpose, Stream};
 use crate::run::run_effect;
@@ -205,8 +215,20 @@ struct Scratch {
     dx: Vec<f64>,
     dy: Vec<f64>,
     dz: Vec<f64>,
-    /// Closest approach² of the straight run (length²); `∞` for runs that leave the cube.
+    /// Closest approach² (length²) of the lane's first piece: the straight run, or, in a
+    /// periodic box, the part up to the first face for a run that leaves the cube; `∞` for
+    /// runs that leave (antipodal) and for the periodic runs whose first piece is not
+    /// evaluated here (see `first`).
     d2: Vec<f64>,
+    /// Periodic: the length of the lane's first piece (length), the one the main batch
+    /// evaluates (`s`, or the distance to the first face; 0 when `first` is false).
+    len1: Vec<f64>,
+    /// Periodic: 1 when the main batch evaluates the lane's first piece (a run that stays, or
+    /// one that leaves after a positive distance), 0 for a run that leaves at its start (on a
+    /// face, pointing out), whose pieces all come from its fold.
+    first: Vec<u8>,
+    /// Periodic: 1 for a lane whose run leaves the cube.
+    leave: Vec<u8>,
     /// Lanes whose run leaves the cube, ascending (the first `n_out` entries are valid).
     out: Vec<u32>,
     /// Periodic folds: the pieces of the runs that leave the cube (lane `out[f]` is folded
@@ -224,14 +246,16 @@ fn rel_at(rel: Rel, i: usize) -> Vector3<f64> {
     Vector3::new(rel[0][i], rel[1][i], rel[2][i])
 }
 
-/// Straight pieces of the folded runs of one pass (the lanes whose run leaves the cube),
-/// structure of arrays: start (length), length (length), the batch kernel's displacement
-/// (units of `κ/V`) and the closest approach² (length²).
+/// Straight pieces of the folded runs of one pass (the lanes whose run leaves the cube) after
+/// their first piece, which the main batch evaluates (periodic only), structure of arrays:
+/// start (length), length (length), the batch kernel's displacement (units of `κ/V`) and the
+/// closest approach² (length²).
 ///
 /// Layout for `n` folded lanes: a run that crosses one face once (almost every leaving run at
-/// `λ ≪ L`) has its two pieces at `f` and `n + f`, written by one branch-free pass; any other
-/// run (several crossings, edges, corners) has its pieces from [`Domain::fold_run`] appended
-/// after `2n`, at `extra_a[f]..extra_b[f]`.
+/// `λ ≪ L`) has its second piece at `f`, written by one branch-free pass; any other run
+/// (several crossings, edges, corners) has its pieces from [`Domain::fold_run`] after the first
+/// (all of them when the main batch does not evaluate its first piece) appended after `n`, at
+/// `extra_a[f]..extra_b[f]`.
 #[derive(Default)]
 struct Pieces {
     x: Vec<f64>,
@@ -251,13 +275,23 @@ struct Pieces {
 
 impl Pieces {
     /// Fold the runs `p → p + s k` of the lanes `out` (pairs `rel`), as [`run_effect`] folds
-    /// them: the pieces are bit-identical to those [`Domain::fold_run`] visits.
-    fn fold_all(&mut self, domain: &Domain, rel: Rel, out: &[u32], k: &Vector3<f64>, s: f64) {
+    /// them, keeping the pieces after the first where `first[i]` says the main batch has it:
+    /// the pieces are bit-identical to those [`Domain::fold_run`] visits.
+    #[allow(clippy::too_many_arguments)]
+    fn fold_all(
+        &mut self,
+        domain: &Domain,
+        rel: Rel,
+        out: &[u32],
+        first: &[u8],
+        k: &Vector3<f64>,
+        s: f64,
+    ) {
         let n = out.len();
         self.n = n;
         for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.len] {
             v.clear();
-            v.resize(2 * n, 0.0);
+            v.resize(n, 0.0);
         }
         self.extra_a.clear();
         self.extra_a.resize(n, 0);
@@ -265,42 +299,45 @@ impl Pieces {
         self.extra_b.resize(n, 0);
         let [px, py, pz] = rel;
         let (x, y, z, len) = (
-            &mut self.x[..2 * n],
-            &mut self.y[..2 * n],
-            &mut self.z[..2 * n],
-            &mut self.len[..2 * n],
+            &mut self.x[..n],
+            &mut self.y[..n],
+            &mut self.z[..n],
+            &mut self.len[..n],
         );
-        // Gather the folded lanes' starts into the second-piece slots first, so that the
-        // branch-free pass below reads contiguous memory (and can vectorize).
+        // Gather the folded lanes' starts first, so that the branch-free pass below reads
+        // contiguous memory (and can vectorize).
         for f in 0..n {
             let i = out[f] as usize;
-            x[n + f] = px[i];
-            y[n + f] = py[i];
-            z[n + f] = pz[i];
+            x[f] = px[i];
+            y[f] = py[i];
+            z[f] = pz[i];
         }
         let extra = &mut self.extra_a[..n];
         for f in 0..n {
-            let p = Vector3::new(x[n + f], y[n + f], z[n + f]);
-            let (a, b, ok) = domain.fold_one_crossing_raw(&p, k, s);
-            x[f] = a.start.x;
-            y[f] = a.start.y;
-            z[f] = a.start.z;
-            len[f] = a.length;
-            x[n + f] = b.start.x;
-            y[n + f] = b.start.y;
-            z[n + f] = b.start.z;
-            len[n + f] = b.length;
+            let p = Vector3::new(x[f], y[f], z[f]);
+            // The first piece, `p → face`, is the main batch's (`fold_one_crossing_raw` only
+            // accepts runs that cross after a positive distance).
+            let (_, b, ok) = domain.fold_one_crossing_raw(&p, k, s);
+            x[f] = b.start.x;
+            y[f] = b.start.y;
+            z[f] = b.start.z;
+            len[f] = b.length;
             extra[f] = if ok { u32::MAX } else { 0 };
         }
         for (f, &i) in out.iter().enumerate() {
             if self.extra_a[f] == u32::MAX {
                 continue;
             }
-            // Not a one-crossing run: its two slots keep whatever the branch-free pass wrote
+            // Not a one-crossing run: its slot keeps whatever the branch-free pass wrote
             // (evaluated, never used), and its real pieces are appended.
             let i = i as usize;
+            let mut skip = first[i] == 1;
             self.extra_a[f] = self.len.len() as u32;
             domain.fold_run(&rel_at(rel, i), k, s, |pc| {
+                if skip {
+                    skip = false;
+                    return;
+                }
                 self.x.push(pc.start.x);
                 self.y.push(pc.start.y);
                 self.z.push(pc.start.z);
@@ -320,18 +357,16 @@ impl Pieces {
         }
     }
 
-    /// Minimum of the closest approaches² of folded lane `f`'s pieces (as [`run_effect`] takes
-    /// it).
+    /// Minimum of the closest approaches² of folded lane `f`'s pieces after the first, given
+    /// the first's `d1` (`∞` when the fold has them all), as [`run_effect`] takes it.
     #[inline]
-    fn lane_min(&self, f: usize) -> f64 {
+    fn lane_min(&self, f: usize, d1: f64) -> f64 {
         let a = self.extra_a[f];
         if a == u32::MAX {
-            f64::INFINITY.min(self.d2[f]).min(self.d2[self.n + f])
+            d1.min(self.d2[f])
         } else {
             let b = self.extra_b[f] as usize;
-            self.d2[a as usize..b]
-                .iter()
-                .fold(f64::INFINITY, |m, &d| m.min(d))
+            self.d2[a as usize..b].iter().fold(d1, |m, &d| m.min(d))
         }
     }
 
@@ -365,15 +400,19 @@ impl Pieces {
     }
 
     /// Sum of the displacements of folded lane `f`'s pieces, in order (as [`run_effect`] sums
-    /// them).
-    #[inline]
-    fn lane_sum(&self, f: usize) -> Vector3<f64> {
+    /// them), starting with the first piece's `d1` when the main batch has it (`has_d1`).
+    // Inlined, with `d1` by value: passed through memory, its three scalar stores would be
+    // read back by one vector load, a store-forwarding stall that cost 10% of an event.
+    #[inline(always)]
+    fn lane_sum(&self, f: usize, d1: Vector3<f64>, has_d1: bool) -> Vector3<f64> {
         let at = |i: usize| Vector3::new(self.dx[i], self.dy[i], self.dz[i]);
         let a = self.extra_a[f];
         let mut d = Vector3::zeros();
+        if has_d1 {
+            d += d1;
+        }
         if a == u32::MAX {
             d += at(f);
-            d += at(self.n + f);
         } else {
             for i in a as usize..self.extra_b[f] as usize {
                 d += at(i);
@@ -390,6 +429,9 @@ impl Scratch {
             dy: vec![0.0; nt],
             dz: vec![0.0; nt],
             d2: vec![0.0; nt],
+            len1: vec![0.0; nt],
+            first: vec![0; nt],
+            leave: vec![0; nt],
             out: vec![0; nt],
             pieces: Pieces::default(),
             excluded: Vec::new(),
@@ -404,7 +446,68 @@ impl Scratch {
         run_displacement_batch(px, py, pz, k, s, &mut self.dx, &mut self.dy, &mut self.dz);
     }
 
-    /// Branch-free pass over the lanes after [`Scratch::evaluate`]: the straight runs'
+    /// Periodic: branch-free pass over the lanes, before the kernels: each lane's first
+    /// piece (the straight run when its end stays in the cube, else the part up to the first
+    /// face, the first piece [`Domain::fold_run`] visits) into `len1`, `first` and `d2`, and
+    /// the lanes that leave the cube compacted into `out`. Returns how many leave.
+    #[inline(always)]
+    fn classify_periodic(&mut self, rel: Rel, geo: Geometry, k: &Vector3<f64>, s: f64) -> usize {
+        let nt = self.d2.len();
+        if nt == 0 {
+            return 0;
+        }
+        let [px, py, pz] = rel;
+        let (px, py, pz) = (&px[..nt], &py[..nt], &pz[..nt]);
+        let (d2, len1) = (&mut self.d2[..nt], &mut self.len1[..nt]);
+        let (first, leave) = (&mut self.first[..nt], &mut self.leave[..nt]);
+        let h = geo.half;
+        let (kx, ky, kz) = (k.x, k.y, k.z);
+        // One reciprocal per axis for the whole run: the exit times are then multiplications.
+        let (ix, iy, iz) = (1.0 / kx.abs(), 1.0 / ky.abs(), 1.0 / kz.abs());
+        for i in 0..nt {
+            let (x, y, z) = (px[i], py[i], pz[i]);
+            // `run_effect`'s test, `|p + s k|∞ ≤ L/2`, decides straight or folded.
+            let inside = geo.inside(&Vector3::new(x + kx * s, y + ky * s, z + kz * s));
+            let t1 = exit_time(x, kx, h, ix)
+                .min(exit_time(y, ky, h, iy))
+                .min(exit_time(z, kz, h, iz));
+            // `fold_run` skips a zero-length first piece (a start on a face, pointing out).
+            let has_first = inside | (t1 > 0.0);
+            let l1 = if inside { s } else { t1.min(s) };
+            let l1 = if has_first { l1 } else { 0.0 };
+            len1[i] = l1;
+            let a = segment_min_dist_sq(&Vector3::new(x, y, z), k, l1);
+            d2[i] = if has_first { a } else { f64::INFINITY };
+            first[i] = u8::from(has_first);
+            leave[i] = u8::from(!inside);
+        }
+        let mut n_out = 0;
+        let out = &mut self.out[..nt];
+        for (i, &l) in leave.iter().enumerate() {
+            out[n_out.min(nt - 1)] = i as u32;
+            n_out += usize::from(l);
+        }
+        n_out
+    }
+
+    /// Periodic: every lane's first piece (`len1`) in one batch call.
+    #[inline]
+    fn evaluate_first(&mut self, rel: Rel, k: &Vector3<f64>) {
+        let [px, py, pz] = rel;
+        let nt = self.len1.len();
+        run_displacement_batch_lengths(
+            &px[..nt],
+            &py[..nt],
+            &pz[..nt],
+            k,
+            &self.len1,
+            &mut self.dx,
+            &mut self.dy,
+            &mut self.dz,
+        );
+    }
+
+    /// Antipodal: branch-free pass over the lanes after [`Scratch::evaluate`]: the straight runs'
     /// closest approach² into `d2` (`∞` for a run that leaves the cube, which is decided by
     /// its fold), and the lanes that leave the cube compacted into `out`. Returns how many
     /// leave.
@@ -465,19 +568,34 @@ fn run_effects<const DISPLACE: bool>(
 ) {
     let nt = sc.dx.len();
     sc.excluded.clear();
-    if DISPLACE {
-        sc.evaluate(rel, k, s);
-    }
-    let n_out = sc.classify(rel, geo, k, s);
+    let periodic = domain.boundary() == Boundary::Periodic;
+    // Periodic: the main batch evaluates every lane's first piece (the whole run for the lanes
+    // that stay in the cube), and the folds add the rest. Antipodal: the main batch evaluates
+    // the straight runs, and the leaving lanes go through `run_effect`.
+    let n_out = if periodic {
+        let n_out = sc.classify_periodic(rel, geo, k, s);
+        if DISPLACE {
+            sc.evaluate_first(rel, k);
+        }
+        n_out
+    } else {
+        if DISPLACE {
+            sc.evaluate(rel, k, s);
+        }
+        sc.classify(rel, geo, k, s)
+    };
     {
         let (dx, dy, dz) = (&mut sc.dx[..nt], &mut sc.dy[..nt], &mut sc.dz[..nt]);
         let d2 = &sc.d2[..nt];
         // Straight runs within ε are rare: a vectorized count first, so the scalar pass that
-        // collects them runs only when there are some.
+        // collects them runs only when there are some. (Periodic leaving lanes have the first
+        // piece's approach in `d2` too; they are decided with their folds below.)
+        let leave = &sc.leave[..nt];
+        let stays = |i: usize| !periodic || leave[i] == 0;
         let near = d2.iter().map(|&d| u32::from(d < eps_sq)).sum::<u32>();
         if near > 0 {
             for i in 0..nt {
-                if d2[i] < eps_sq {
+                if d2[i] < eps_sq && stays(i) {
                     dx[i] = 0.0;
                     dy[i] = 0.0;
                     dz[i] = 0.0;
@@ -487,7 +605,6 @@ fn run_effects<const DISPLACE: bool>(
         }
     }
     let n_straight_ex = sc.excluded.len();
-    let periodic = domain.boundary() == Boundary::Periodic;
     let out = &sc.out[..n_out];
     fn set(ex: &mut [f64], ey: &mut [f64], ez: &mut [f64], i: usize, d: Vector3<f64>) {
         ex[i] = d.x;
@@ -495,9 +612,10 @@ fn run_effects<const DISPLACE: bool>(
         ez[i] = d.z;
     }
     if periodic {
-        // Fold every run that leaves the cube, then evaluate all pieces in two batch passes.
+        // Fold every run that leaves the cube, then evaluate all later pieces in two batch
+        // passes.
         let pc = &mut sc.pieces;
-        pc.fold_all(domain, rel, out, k, s);
+        pc.fold_all(domain, rel, out, &sc.first, k, s);
         if n_out > 0 {
             pc.min_dists(k);
             if DISPLACE {
@@ -505,15 +623,17 @@ fn run_effects<const DISPLACE: bool>(
             }
         }
         for (f, &i) in out.iter().enumerate() {
-            let d = if pc.lane_min(f) < eps_sq {
+            let iu = i as usize;
+            let d = if pc.lane_min(f, sc.d2[iu]) < eps_sq {
                 sc.excluded.push(i);
                 Vector3::zeros()
             } else if DISPLACE {
-                pc.lane_sum(f)
+                let d1 = Vector3::new(sc.dx[iu], sc.dy[iu], sc.dz[iu]);
+                pc.lane_sum(f, d1, sc.first[iu] == 1)
             } else {
                 continue;
             };
-            set(&mut sc.dx, &mut sc.dy, &mut sc.dz, i as usize, d);
+            set(&mut sc.dx, &mut sc.dy, &mut sc.dz, iu, d);
         }
     } else {
         for &i in out {
@@ -529,6 +649,65 @@ fn run_effects<const DISPLACE: bool>(
     }
     if n_straight_ex > 0 && sc.excluded.len() > n_straight_ex {
         sc.excluded.sort_unstable();
+    }
+}
+
+/// The engine's far-field pass of one event, as a public object: one run `(k, s)` acting on
+/// `T` tracers held at their run-start positions, in a periodic or antipodal cube, with
+/// exclusion radius `ε`. [`KernelPass::apply`] calls the very function an event calls
+/// (`run_effects`: batch kernel, classification, folds of the runs that leave the cube,
+/// exclusions), so it measures and tests the engine's kernel without its event queue,
+/// tumbles and tracer updates. Results are those of [`run_effect`], pair by pair.
+pub struct KernelPass {
+    domain: Domain,
+    geo: Geometry,
+    eps_sq: f64,
+    sc: Scratch,
+}
+
+impl KernelPass {
+    /// A pass over `tracers` tracers in `domain` (periodic or antipodal, finite side `L`),
+    /// with exclusion radius `exclusion = ε` (length, ≥ 0).
+    ///
+    /// # Panics
+    /// If `domain` is unbounded (the engine only simulates boxes).
+    pub fn new(domain: Domain, tracers: usize, exclusion: f64) -> KernelPass {
+        let side = domain
+            .side()
+            .expect("KernelPass: the engine simulates periodic or antipodal boxes");
+        KernelPass {
+            domain,
+            geo: Geometry {
+                side,
+                half: 0.5 * side,
+                kv: 1.0,
+            },
+            eps_sq: exclusion * exclusion,
+            sc: Scratch::new(tracers),
+        }
+    }
+
+    /// The run along unit `k` of length `s` (length, ≥ 0) from the pairs `(px[i], py[i],
+    /// pz[i])` (swimmer relative to tracer `i`, in tracer `i`'s cube, length): afterwards
+    /// [`KernelPass::displacements`] holds each tracer's displacement (units of `κ/V`, zero when
+    /// excluded) and [`KernelPass::excluded`] the tracers excluded.
+    ///
+    /// # Panics
+    /// If a slice is shorter than the pass's tracer count.
+    pub fn apply(&mut self, px: &[f64], py: &[f64], pz: &[f64], k: &Vector3<f64>, s: f64) {
+        let nt = self.sc.dx.len();
+        let rel = [&px[..nt], &py[..nt], &pz[..nt]];
+        run_effects::<true>(&self.domain, self.geo, rel, &mut self.sc, k, s, self.eps_sq);
+    }
+
+    /// The last [`KernelPass::apply`]'s displacements `[Δx, Δy, Δz]` (units of `κ/V`).
+    pub fn displacements(&self) -> [&[f64]; 3] {
+        [&self.sc.dx, &self.sc.dy, &self.sc.dz]
+    }
+
+    /// The tracers the last [`KernelPass::apply`]'s run is excluded from, ascending.
+    pub fn excluded(&self) -> &[u32] {
+        &self.sc.excluded
     }
 }
 
@@ -916,51 +1095,22 @@ impl FarField {
             for &i in &self.sc.excluded {
                 self.mask[i as usize] = 0.0;
             }
-            self.sc.evaluate(rel, &k, s);
-            let n_out = self.sc.classify(rel, geo, &k, s);
+            // The part in progress, as the event would evaluate a run of length `s` (its own
+            // exclusions, a subset of the whole run's, are then covered by the mask).
+            run_effects::<true>(&plan.domain, geo, rel, &mut self.sc, &k, s, self.eps_sq);
             {
                 let sc = &self.sc;
                 let (dx, dy, dz) = (&sc.dx[..nt], &sc.dy[..nt], &sc.dz[..nt]);
-                let (d2, mask) = (&sc.d2[..nt], &self.mask[..nt]);
+                let mask = &self.mask[..nt];
                 let (vx, vy, vz) = (&mut vx[..nt], &mut vy[..nt], &mut vz[..nt]);
                 for i in 0..nt {
-                    // Runs that leave the cube add 0 here and their fold below.
-                    let straight = f64::from(u8::from(d2[i] < f64::INFINITY));
                     let w = mask[i] * geo.kv;
-                    vx[i] += dx[i] * straight * w;
-                    vy[i] += dy[i] * straight * w;
-                    vz[i] += dz[i] * straight * w;
+                    vx[i] += dx[i] * w;
+                    vy[i] += dy[i] * w;
+                    vz[i] += dz[i] * w;
                 }
             }
-            let periodic = self.periodic;
-            let sc = &mut self.sc;
-            if periodic {
-                sc.pieces
-                    .fold_all(&plan.domain, rel, &sc.out[..n_out], &k, s);
-            } else {
-                for &i in &sc.out[..n_out] {
-                    let i = i as usize;
-                    let d = run_effect(&plan.domain, &rel_at(rel, i), &k, s).delta;
-                    let w = self.mask[i] * geo.kv;
-                    vx[i] += d.x * w;
-                    vy[i] += d.y * w;
-                    vz[i] += d.z * w;
-                }
-            }
-            if periodic && n_out > 0 {
-                sc.pieces.evaluate(&k);
-                for (f, &i) in sc.out[..n_out].iter().enumerate() {
-                    let i = i as usize;
-                    let d = sc.pieces.lane_sum(f);
-                    let w = self.mask[i] * geo.kv;
-                    vx[i] += d.x * w;
-                    vy[i] += d.y * w;
-                    vz[i] += d.z * w;
-                }
-            }
-            for &i in &self.sc.excluded {
-                self.mask[i as usize] = 1.0;
-            }
+            self.mask.fill(1.0);
         }
     }
 }
