@@ -630,3 +630,69 @@ fn msd_scenarios_load_and_validate() {
     }
     assert_eq!(n, 12, "six paper scenes and six small ones");
 }
+
+/// The engine's public per-event pass ([`KernelPass`], what the `periodic_kernel` bench
+/// measures) gives, tracer by tracer, what `run_effect` gives: displacements bitwise, and the
+/// exclusions by the same closest approach. Runs from 1e-3 L to 0.9 L, so most cross faces,
+/// and some cross two or three; uniform pairs plus pairs on faces and at the tracer.
+#[test]
+fn kernel_pass_equals_run_effect_tracer_by_tracer() {
+    use rand::RngExt;
+    use stir::engine::state::KernelPass;
+    use stir::run::run_effect;
+    let side = 10.0;
+    let eps = 0.5;
+    let nt = 203;
+    let mut rng = stir::rng::stream(7, stir::rng::Purpose::SelfCheck, 9);
+    for domain in [Domain::periodic(side), Domain::antipodal(side)] {
+        let mut pass = KernelPass::new(domain, nt, eps);
+        let (mut folded, mut excluded) = (0usize, 0usize);
+        for trial in 0..300 {
+            let mut rel = [vec![0.0; nt], vec![0.0; nt], vec![0.0; nt]];
+            for i in 0..nt {
+                for (a, v) in rel.iter_mut().enumerate() {
+                    v[i] = (rng.random::<f64>() - 0.5) * side;
+                    // Some pairs on a face, one at the tracer itself.
+                    if i % 17 == a {
+                        v[i] = 0.5 * side * if rng.random::<bool>() { 1.0 } else { -1.0 };
+                    }
+                }
+            }
+            for v in rel.iter_mut() {
+                v[nt - 1] = 0.0;
+            }
+            let k = stir::swimmer::unit_vector(&mut rng);
+            let s = side * 10f64.powf(-3.0 + 3.0 * rng.random::<f64>()).min(0.9);
+            pass.apply(&rel[0], &rel[1], &rel[2], &k, s);
+            let [dx, dy, dz] = pass.displacements();
+            let ex = pass.excluded();
+            for i in 0..nt {
+                let p = nalgebra::Vector3::new(rel[0][i], rel[1][i], rel[2][i]);
+                let eff = run_effect(&domain, &p, &k, s);
+                let is_ex = eff.min_dist_sq < eps * eps;
+                assert_eq!(
+                    ex.binary_search(&(i as u32)).is_ok(),
+                    is_ex,
+                    "trial {trial} i {i}"
+                );
+                let want = if is_ex {
+                    nalgebra::Vector3::zeros()
+                } else {
+                    eff.delta
+                };
+                assert_eq!(
+                    [dx[i], dy[i], dz[i]],
+                    [want.x, want.y, want.z],
+                    "trial {trial} i {i}"
+                );
+                folded += usize::from(eff.pieces > 1);
+                excluded += usize::from(is_ex);
+            }
+        }
+        // The cases the test is for did occur.
+        assert!(
+            folded > 3_000 && excluded > 100,
+            "{folded} folded, {excluded} excluded"
+        );
+    }
+}
