@@ -512,8 +512,10 @@ impl Domain {
             let sgn = 1.0f64.copysign(kj);
             let moving = a > 0.0;
             face[j] = sgn * h;
-            next[j] = exit_time(cur[j], kj, h, 1.0 / a);
-            step[j] = if moving { l / a } else { f64::INFINITY };
+            // One division per axis: the exit time and the period are multiplications.
+            let inv_a = 1.0 / a;
+            next[j] = exit_time(cur[j], kj, h, inv_a);
+            step[j] = if moving { l * inv_a } else { f64::INFINITY };
             first[j] = next[j];
         }
         if let Some(end) = fold_periodic_once(&cur, k, s, h, tol, &first, &step, &face, visit) {
@@ -808,7 +810,8 @@ fn fold_periodic_single(
     } else {
         speed[2]
     };
-    let once = (s * a_max <= l * (1.0 - 1e-15)) | (t1 + l / a >= s);
+    // `l * (1/a)`: the loop's period, bit for bit.
+    let once = (s * a_max <= l * (1.0 - 1e-15)) | (t1 + l * (1.0 / a) >= s);
     let mut mid = *cur;
     let mut start = *cur;
     let mut end = *cur;
