@@ -163,6 +163,12 @@ fn engine(c: &mut Criterion) {
 /// One thread's share of the periodic-kernel bench: `RUNS` runs (one per swimmer, random
 /// directions) over `TRACERS` tracers, pairs uniform in the cube as the engine's minimum-image
 /// pairs are, and the engine's own per-event pass ([`KernelPass`]) to apply them.
+///
+/// Aligned to 128 bytes so that two threads' blocks never share a cache line: the pass writes
+/// its scratch vectors' lengths at every run, and a shared line would bounce between the cores
+/// (it did, halving the 2-thread figure at λ/L = 0.2; the engine's blocks live on their own
+/// threads' stacks).
+#[repr(align(128))]
 struct KernelBlock {
     pass: KernelPass,
     rel: [Vec<f64>; 3],
