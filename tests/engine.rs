@@ -115,7 +115,7 @@ fn assert_agrees(s: &Scene, seed: u64) {
         s.domain.boundary(),
         s.run_law.mean(),
         eng.counters.pair_evaluations,
-        eng.wall_s
+        eng.meta.wall_s
     );
     assert!(
         (re - rf).abs() < 3.0 * sigma,
@@ -289,7 +289,7 @@ fn thermal_noise_adds_its_diffusivity() {
         24,
     );
     let without = run_msd(&s, 21, 0, true).unwrap();
-    let d_t = 2.0 * without.d_bulk;
+    let d_t = 2.0 * without.meta.d_bulk;
     s.effects.thermal = Some(Thermal { diffusivity: d_t });
     let with = run_msd(&s, 21, 0, true).unwrap();
     let (f0, f1) = (without.fit.unwrap(), with.fit.unwrap());

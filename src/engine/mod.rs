@@ -259,18 +259,19 @@ pub fn write_msd_outputs(scene: &Scene, result: &MsdResult, out_dir: &Path) -> i
     atomic_write(&out_dir.join("msd.csv"), &result.msd_csv()?)?;
     atomic_write(&out_dir.join("summary.csv"), &result.summary_csv()?)?;
     let mut resolved = scene.clone();
-    resolved.settings.seed = result.seed;
-    resolved.settings.threads = result.threads;
+    resolved.settings.seed = result.meta.seed;
+    resolved.settings.threads = result.meta.threads;
     let toml = crate::scene::to_toml(&resolved, env!("CARGO_PKG_VERSION"));
     atomic_write(&out_dir.join("scene.toml"), toml.as_bytes())?;
     let series = vec![(
-        format!("{} (event engine)", result.name),
+        format!("{} (event engine)", result.meta.name),
         result.plot_series(),
     )];
-    let line = (result.d_bulk > 0.0).then(|| ("6 D_bulk t".to_string(), 6.0 * result.d_bulk));
+    let line =
+        (result.meta.d_bulk > 0.0).then(|| ("6 D_bulk t".to_string(), 6.0 * result.meta.d_bulk));
     plot_msd_loglog(
         &out_dir.join("msd.svg"),
-        &format!("MSD(t): {}", result.name),
+        &format!("MSD(t): {}", result.meta.name),
         &series,
         line,
     )

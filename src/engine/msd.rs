@@ -156,6 +156,30 @@ pub struct DiffusivityFit {
 /// Everything one `[measure.msd]` run produced.
 #[derive(Debug, Clone, PartialEq)]
 pub struct MsdResult {
+    /// What was run: scene name, seed, box, counts, output times, fit window, `D_bulk` and the
+    /// wall time.
+    pub meta: ResultMeta,
+    /// Realizations `R`.
+    pub realizations: u64,
+    /// MSD(t) at every output time.
+    pub points: Vec<MsdPoint>,
+    /// Mergeable tallies behind `points`.
+    pub tally: MsdTally,
+    /// Each realization's sums, in realization order (for the jackknife and for merging).
+    pub per_realization: Vec<RealizationSums>,
+    /// Long-time fit; `None` when the window holds fewer than two output times or there are
+    /// no tracers.
+    pub fit: Option<DiffusivityFit>,
+    /// Work counters summed over realizations.
+    pub counters: Counters,
+    /// Things the user should know (e.g. why an error bar is missing).
+    pub warnings: Vec<String>,
+}
+
+/// What an [`MsdResult`] was computed for (the inputs of [`MsdResult::assemble`] that are not
+/// statistics).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ResultMeta {
     /// Scene name.
     pub name: String,
     /// Seed used.
@@ -170,51 +194,13 @@ pub struct MsdResult {
     pub swimmers: u64,
     /// Tracers per box `T`.
     pub tracers: u64,
-    /// Realizations `R`.
-    pub realizations: u64,
-    /// MSD(t) at every output time.
-    pub points: Vec<MsdPoint>,
-    /// Mergeable tallies behind `points`.
-    pub tally: MsdTally,
-    /// Each realization's sums, in realization order (for the jackknife and for merging).
-    pub per_realization: Vec<RealizationSums>,
-    /// Long-time fit; `None` when the window holds fewer than two output times or there are
-    /// no tracers.
-    pub fit: Option<DiffusivityFit>,
-    /// `D_bulk = (4π/3)(κ/V)² n V` with `n = N/L³` (length²/time).
-    pub d_bulk: f64,
-    /// Work counters summed over realizations.
-    pub counters: Counters,
-    /// Wall-clock time of the simulation (s).
-    pub wall_s: f64,
-    /// Things the user should know (e.g. why an error bar is missing).
-    pub warnings: Vec<String>,
-}
-
-/// Inputs of [`MsdResult::assemble`] that are not statistics.
-#[derive(Debug, Clone)]
-pub struct ResultMeta {
-    /// Scene name.
-    pub name: String,
-    /// Seed.
-    pub seed: u64,
-    /// Threads requested.
-    pub threads: usize,
-    /// Convention.
-    pub boundary: Boundary,
-    /// Box side (length).
-    pub side: f64,
-    /// Swimmers per box.
-    pub swimmers: u64,
-    /// Tracers per box.
-    pub tracers: u64,
     /// Output times (time).
     pub times: Vec<f64>,
-    /// Fit window from the scene.
+    /// Fit window from the scene, `[t_min, t_max]` (time); `None` for the default.
     pub fit_window: Option<(f64, f64)>,
-    /// Bulk diffusivity (length²/time).
+    /// `D_bulk = (4π/3)(κ/V)² n V` with `n = N/L³` (length²/time).
     pub d_bulk: f64,
-    /// Wall time (s).
+    /// Wall-clock time of the simulation (s).
     pub wall_s: f64,
 }
 
@@ -308,21 +294,13 @@ impl MsdResult {
             }
         };
         MsdResult {
-            name: meta.name,
-            seed: meta.seed,
-            threads: meta.threads,
-            boundary: meta.boundary,
-            side: meta.side,
-            swimmers: meta.swimmers,
-            tracers: meta.tracers,
+            meta,
             realizations: r_count,
             points,
             tally,
             per_realization,
             fit,
-            d_bulk: meta.d_bulk,
             counters,
-            wall_s: meta.wall_s,
             warnings,
         }
     }
@@ -330,7 +308,7 @@ impl MsdResult {
     /// `D / D_bulk`, when both are available (`D_bulk > 0`).
     pub fn ratio(&self) -> Option<f64> {
         match &self.fit {
-            Some(f) if self.d_bulk > 0.0 => Some(f.d / self.d_bulk),
+            Some(f) if self.meta.d_bulk > 0.0 => Some(f.d / self.meta.d_bulk),
             _ => None,
         }
     }
@@ -338,15 +316,15 @@ impl MsdResult {
     /// Standard error of `D / D_bulk`, when available.
     pub fn ratio_stderr(&self) -> Option<f64> {
         match &self.fit {
-            Some(f) if self.d_bulk > 0.0 => f.d_stderr.map(|s| s / self.d_bulk),
+            Some(f) if self.meta.d_bulk > 0.0 => f.d_stderr.map(|s| s / self.meta.d_bulk),
             _ => None,
         }
     }
 
     /// Far-field pair evaluations per second of wall time (0 when nothing was timed).
     pub fn throughput(&self) -> f64 {
-        if self.wall_s > 0.0 {
-            self.counters.pair_evaluations as f64 / self.wall_s
+        if self.meta.wall_s > 0.0 {
+            self.counters.pair_evaluations as f64 / self.meta.wall_s
         } else {
             0.0
         }
@@ -364,13 +342,13 @@ impl MsdResult {
         let _ = writeln!(
             s,
             "stir run: {} — {} box L = {}, {} swimmers, {} tracers, {} realizations (seed {})",
-            self.name,
-            self.boundary.name(),
-            self.side,
-            self.swimmers,
-            self.tracers,
+            self.meta.name,
+            self.meta.boundary.name(),
+            self.meta.side,
+            self.meta.swimmers,
+            self.meta.tracers,
             self.realizations,
-            self.seed
+            self.meta.seed
         );
         match &self.fit {
             Some(f) => {
@@ -385,7 +363,7 @@ impl MsdResult {
                 let _ = writeln!(s, "  D         : not estimated");
             }
         }
-        let _ = writeln!(s, "  D_bulk    = {:.6e}", self.d_bulk);
+        let _ = writeln!(s, "  D_bulk    = {:.6e}", self.meta.d_bulk);
         match self.ratio() {
             Some(r) => {
                 let _ = writeln!(s, "  D/D_bulk  = {}", pm(r, self.ratio_stderr()));
@@ -403,7 +381,7 @@ impl MsdResult {
         let _ = writeln!(
             s,
             "  wall {:.3} s, {:.3e} pair evaluations/s",
-            self.wall_s,
+            self.meta.wall_s,
             self.throughput()
         );
         for w in &self.warnings {
@@ -471,19 +449,19 @@ impl MsdResult {
         w.write_record([
             opt(f.map(|f| f.d)),
             opt(f.and_then(|f| f.d_stderr)),
-            num(self.d_bulk),
+            num(self.meta.d_bulk),
             opt(self.ratio()),
             opt(self.ratio_stderr()),
             opt(f.map(|f| f.t_min)),
             opt(f.map(|f| f.t_max)),
             self.realizations.to_string(),
-            self.tracers.to_string(),
-            self.swimmers.to_string(),
+            self.meta.tracers.to_string(),
+            self.meta.swimmers.to_string(),
             c.events.to_string(),
             c.pair_evaluations.to_string(),
             c.excluded_passes.to_string(),
             c.thermal_increments.to_string(),
-            num(self.wall_s),
+            num(self.meta.wall_s),
             c.splits.to_string(),
         ])?;
         w.into_inner().map_err(|e| e.into_error())
