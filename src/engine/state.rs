@@ -227,7 +227,7 @@ struct Scratch {
     /// one that leaves after a positive distance), 0 for a run that leaves at its start (on a
     /// face, pointing out), whose pieces all come from its fold.
     first: Vec<u8>,
-    /// Periodic: 1 for a lane whose run leaves the cube.
+    /// 1 for a lane whose run leaves the cube.
     leave: Vec<u8>,
     /// Lanes whose run leaves the cube, ascending (the first `n_out` entries are valid).
     out: Vec<u32>,
@@ -481,13 +481,7 @@ impl Scratch {
             first[i] = u8::from(has_first);
             leave[i] = u8::from(!inside);
         }
-        let mut n_out = 0;
-        let out = &mut self.out[..nt];
-        for (i, &l) in leave.iter().enumerate() {
-            out[n_out.min(nt - 1)] = i as u32;
-            n_out += usize::from(l);
-        }
-        n_out
+        compact(leave, &mut self.out[..nt])
     }
 
     /// Periodic: every lane's first piece (`len1`) in one batch call.
@@ -519,8 +513,7 @@ impl Scratch {
         }
         let [px, py, pz] = rel;
         let (px, py, pz) = (&px[..nt], &py[..nt], &pz[..nt]);
-        let d2 = &mut self.d2[..nt];
-        let out = &mut self.out[..nt];
+        let (d2, leave) = (&mut self.d2[..nt], &mut self.leave[..nt]);
         for i in 0..nt {
             let p = Vector3::new(px[i], py[i], pz[i]);
             let inside = geo.inside(&(p + k * s));
@@ -529,16 +522,24 @@ impl Scratch {
             } else {
                 f64::INFINITY
             };
+            leave[i] = u8::from(!inside);
         }
-        // A separate pass, so the one above vectorizes. Unconditional store, conditional
-        // advance: compaction without a branch (`d2` is finite for every run that stays in).
-        let mut n_out = 0;
-        for (i, &d) in d2.iter().enumerate() {
-            out[n_out.min(nt - 1)] = i as u32;
-            n_out += usize::from(d == f64::INFINITY);
-        }
-        n_out
+        compact(leave, &mut self.out[..nt])
     }
+}
+
+/// The indices of the nonzero `flags` (0 or 1), ascending, into the front of `out` (as long as
+/// `flags`, non-empty); returns how many. A separate pass from the one that sets the flags, so
+/// that one vectorizes; unconditional store, conditional advance: no branch.
+#[inline(always)]
+fn compact(flags: &[u8], out: &mut [u32]) -> usize {
+    let last = out.len() - 1;
+    let mut n = 0;
+    for (i, &f) in flags.iter().enumerate() {
+        out[n.min(last)] = i as u32;
+        n += usize::from(f);
+    }
+    n
 }
 
 /// The effect of the run along `k` with (examined) length `s` from the pairs `rel` (swimmer
@@ -591,11 +592,10 @@ fn run_effects<const DISPLACE: bool>(
         // collects them runs only when there are some. (Periodic leaving lanes have the first
         // piece's approach in `d2` too; they are decided with their folds below.)
         let leave = &sc.leave[..nt];
-        let stays = |i: usize| !periodic || leave[i] == 0;
         let near = d2.iter().map(|&d| u32::from(d < eps_sq)).sum::<u32>();
         if near > 0 {
             for i in 0..nt {
-                if d2[i] < eps_sq && stays(i) {
+                if d2[i] < eps_sq && leave[i] == 0 {
                     dx[i] = 0.0;
                     dy[i] = 0.0;
                     dz[i] = 0.0;
