@@ -333,35 +333,19 @@ fn hard_cases_are_finite() {
             assert_finite(&estimate_drr(&c));
         }
     }
-    // λ smaller than the exclusion; exclusion 0; a box barely larger than 2a; one sample.
-    assert_finite(&estimate_drr(&config(
-        Domain::unbounded(),
-        0.3,
-        1.0,
-        20_000,
-        62,
-    )));
-    assert_finite(&estimate_drr(&config(
-        Domain::periodic(50.0),
-        0.3,
-        0.0,
-        20_000,
-        63,
-    )));
-    assert_finite(&estimate_drr(&config(
-        Domain::periodic(2.0 + 1e-9),
-        1.0,
-        1.0,
-        20_000,
-        64,
-    )));
-    assert_finite(&estimate_drr(&config(
-        Domain::antipodal(2.0 + 1e-9),
-        5.0,
-        1.0,
-        20_000,
-        65,
-    )));
+    // λ smaller than the exclusion; exclusion 0; a box barely larger than 2a (both conventions).
+    let cases = [
+        (Domain::unbounded(), 0.3, 1.0, 62),
+        (Domain::periodic(50.0), 0.3, 0.0, 63),
+        (Domain::periodic(2.0 + 1e-9), 1.0, 1.0, 64),
+        (Domain::antipodal(2.0 + 1e-9), 5.0, 1.0, 65),
+    ];
+    for (domain, lambda, exclusion, seed) in cases {
+        assert_finite(&estimate_drr(&config(
+            domain, lambda, exclusion, 20_000, seed,
+        )));
+    }
+    // One sample.
     let one = estimate_drr(&config(Domain::periodic(100.0), 10.0, 1.0, 1, 66));
     assert_finite(&one);
     assert_eq!(one.samples, 1);
