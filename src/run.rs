@@ -138,7 +138,7 @@ impl PieceSum {
     /// divisions of 2.5 pieces (a typical run at `λ ≈ L`) then cost about those of one, and
     /// there is no branch on the number of pieces. Pieces outside the kernel's plain closed
     /// form (ends at the tracer, zero length, extreme scales) take the scalar kernel.
-    #[inline]
+    #[inline(always)]
     fn add(&mut self, pieces: &[(Vector3<f64>, f64)], k: &Vector3<f64>) {
         debug_assert!(pieces.len() <= LANES);
         let n = pieces.len().min(LANES);

@@ -261,6 +261,35 @@ proptest! {
             "start {p:?} back {back:?} (tol {tol:e})");
     }
 
+    /// A run traversed backwards (from its end along `−k`, as the `D_rr` estimator evaluates
+    /// the runs before the vertex it placed) has the same effect: the same displacement, since
+    /// `A_{−k} = −A_k`, and the same closest approach. The two evaluations differ only by the
+    /// rounding of the piece ends (`end_tol`, `δ`), which moves `A_k` by at most `2δ/r²` per end
+    /// at distance `r ≥ r_min` from the tracer, and of the kernel itself.
+    #[test]
+    fn backward_run_has_the_same_effect((dom, p, k, s) in case(30.0)) {
+        let want = expected_total_len(&dom, &p, &k, s);
+        prop_assume!(want == s); // parked runs are not reversible; tested separately
+        let fwd = run_effect(&dom, &p, &k, s);
+        let back = run_effect(&dom, &fwd.end, &(-k), s);
+        prop_assert!(back.delta.iter().chain(fwd.delta.iter()).all(|x| x.is_finite()));
+        prop_assert!(back.min_dist_sq.is_finite() && fwd.min_dist_sq.is_finite());
+        let n = fwd.pieces.max(back.pieces) as f64;
+        let delta = end_tol(&dom, &k, s, fwd.pieces as u64);
+        let scale: f64 = dom
+            .fold_pieces(&p, &k, s)
+            .iter()
+            .map(|pc| a_k(&pc.start, &k).norm() + a_k(&pc.end, &k).norm())
+            .sum();
+        let r2 = fwd.min_dist_sq.min(back.min_dist_sq);
+        let tol = 4.0 * n * delta / r2 + 64.0 * EPS * scale;
+        let miss = (back.delta - fwd.delta).amax();
+        prop_assert!(miss <= tol, "Δ {:?} vs {:?}: {miss:e} > {tol:e}", fwd.delta, back.delta);
+        let r_tol = 2.0 * delta * (r2.sqrt() + delta);
+        prop_assert!((back.min_dist_sq - fwd.min_dist_sq).abs() <= r_tol,
+            "closest approach² {} vs {}", fwd.min_dist_sq, back.min_dist_sq);
+    }
+
     /// `run_end`, `run_min_dist_sq` and `run_summary` agree with the visited pieces.
     #[test]
     fn fast_queries_agree_with_fold((dom, p, k, s) in case(1e3)) {

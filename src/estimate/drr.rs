@@ -21,8 +21,9 @@
 //! - `start`: the start of run 0 at `ρ û` from the tracer, `û` uniform, `ρ` from the radial law
 //!   `g(ρ) = R/(ρ+R)²` truncated at `ρ_max` (`L/2` in a box, ∞ in open space), so the 3-D
 //!   density is `q(ρ) = g(ρ) / (4πρ² G(ρ_max))`, `∝ 1/(Rρ²)` near the tracer and `∝ R/ρ⁴` far away;
-//! - `end`: the same law for the end of run 0; the start is found by folding the run backwards
-//!   (folding preserves volume, so the start's density is `q(|end|)`).
+//! - `end`: the same law for the end of run 0; run 0 is then evaluated backwards from its end
+//!   (folding preserves volume, so the start's density is `q(|end|)`). The chains of
+//!   [`run_block`] place any vertex this way.
 //!
 //! With `R ≈ λ̄` this density tracks `|Δ|²` both near the ends (`1/ρ²`) and in the far field
 //! (`λ²/ρ⁴`), so `|Δ|²/q_mix` is bounded: finite variance, and a relative error per sample that
@@ -43,7 +44,7 @@ use rayon::prelude::*;
 
 use crate::domain::{Boundary, Domain};
 use crate::rng::{stream, Purpose};
-use crate::run::run_effect;
+use crate::run::{run_effect, RunEffect};
 use crate::scene::{ChainLength, DrrStop, Scene};
 use crate::stats::{Estimate, PairTally, Tally};
 use crate::swimmer::{unit_vector, RunLaw, SwimmerParams, TumbleLaw};
@@ -293,7 +294,7 @@ struct ChainBuf {
 /// One sample is a stationary chain of `M` runs ([`chain_runs`]) with vertices `x_0..x_M`
 /// (run ends, relative to the tracer). The tracer's position relative to the chain is drawn
 /// from the mixture of a uniform component and radial components around *every* vertex
-/// (choose a vertex, place it, fold the chain backwards to find `x_0`), so the `1/ρ`
+/// (choose a vertex, place it, evaluate the chain outwards from it), so the `1/ρ`
 /// singularity of every run end is covered. The sample's integrands are
 /// `C₀ = (1/M) Σ_j |Δ_j|² / q` and `C_l = (1/(M−l)) Σ_j Δ_j·Δ_{j+l} / q`, each unbiased for its
 /// run–run correlation integral by stationarity.
@@ -322,37 +323,39 @@ fn run_block(cfg: &DrrConfig, prop: &Proposal, lags: u32, block: u64, n: u64) ->
             b.k[j] = cfg.tumble.tumble(&b.k[j - 1], &mut rng);
             b.s[j] = cfg.run_law.sample(&mut rng);
         }
-        // Place the chain.
+        // Place the chain: the uniform component places x_0, a radial one vertex `v`.
         let u: f64 = rng.random();
-        let x0 = if u < prop.w_uniform {
+        let v = if u < prop.w_uniform {
             let h = domain.half();
-            Vector3::new(
+            b.x[0] = Vector3::new(
                 h * (2.0 * rng.random::<f64>() - 1.0),
                 h * (2.0 * rng.random::<f64>() - 1.0),
                 h * (2.0 * rng.random::<f64>() - 1.0),
-            )
+            );
+            0
         } else {
             let v = ((u - prop.w_uniform) / (1.0 - prop.w_uniform) * (m + 1) as f64) as usize;
-            let mut x = prop.sample_radial(&mut rng);
-            for j in (0..v.min(m)).rev() {
-                x = domain.run_end(&x, &(-b.k[j]), b.s[j]);
-            }
-            x
+            let v = v.min(m);
+            b.x[v] = prop.sample_radial(&mut rng);
+            v
         };
-        b.x[0] = x0;
-        let mut q =
-            prop.w_uniform * prop.inv_volume + w_vertex * prop.radial_density(x0.norm_squared());
-        for j in 0..m {
+        let mut q = prop.w_uniform * prop.inv_volume
+            + w_vertex * prop.radial_density(b.x[v].norm_squared());
+        // Evaluate the chain outward from the placed vertex: the runs after it forwards, the
+        // runs before it backwards. A run traversed backwards (from its end along `−k`) has the
+        // same folded path and the same displacement, `A_{−k} = −A_k` being linear in `k`, so
+        // the vertices before `v` come out of the evaluation itself and need no separate fold.
+        for j in v..m {
             let e = run_effect(domain, &b.x[j], &b.k[j], b.s[j]);
             b.x[j + 1] = e.end;
             q += w_vertex * prop.radial_density(e.end.norm_squared());
-            let d = if e.min_dist_sq < eps2 {
-                t.excluded += 1;
-                Vector3::zeros()
-            } else {
-                e.delta
-            };
-            b.d[3 * j..3 * j + 3].copy_from_slice(d.as_slice());
+            record(&mut b.d, &mut t.excluded, j, &e, eps2);
+        }
+        for j in (0..v).rev() {
+            let e = run_effect(domain, &b.x[j + 1], &(-b.k[j]), b.s[j]);
+            b.x[j] = e.end;
+            q += w_vertex * prop.radial_density(e.end.norm_squared());
+            record(&mut b.d, &mut t.excluded, j, &e, eps2);
         }
         // 1/q → 0 where q → ∞ (a run end exactly at the tracer): the right limit of Δ²/q,
         // since Δ² grows only like 1/ρ² there while q grows like 1/ρ².
@@ -370,6 +373,19 @@ fn run_block(cfg: &DrrConfig, prop: &Proposal, lags: u32, block: u64, n: u64) ->
         t.pair.push(long, single);
     }
     t
+}
+
+/// Store run `j`'s displacement in the flat buffer `d`, zeroed (and counted in `excluded`)
+/// when the run's folded path passes within `√eps2` of the tracer.
+#[inline(always)]
+fn record(d: &mut [f64], excluded: &mut u64, j: usize, e: &RunEffect, eps2: f64) {
+    let delta = if e.min_dist_sq < eps2 {
+        *excluded += 1;
+        Vector3::zeros()
+    } else {
+        e.delta
+    };
+    d[3 * j..3 * j + 3].copy_from_slice(delta.as_slice());
 }
 
 /// `Σ x_i y_i` with four partial sums, so the loop vectorizes (the lag correlations are a
