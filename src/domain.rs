@@ -284,16 +284,10 @@ impl Domain {
         let mut t_fwd = f64::INFINITY;
         let mut t_back = f64::INFINITY;
         for j in 0..3 {
-            // Selects rather than a branch on the sign of k_j (random, so it would mispredict).
-            // `h ∓ sgn p_j` is `h ∓ p_j` or `h ± p_j` exactly, and `|k_j|` is `±k_j` exactly.
-            let kj = k[j];
-            let a = kj.abs();
-            let sp = 1.0f64.copysign(kj) * p[j];
-            let moving = a > 0.0;
-            let fwd = if moving { (h - sp) / a } else { f64::INFINITY };
-            let back = if moving { (h + sp) / a } else { f64::INFINITY };
-            t_fwd = t_fwd.min(fwd);
-            t_back = t_back.min(back);
+            // One division per axis; the backward distance is the forward one of `−p`.
+            let inv_a = 1.0 / k[j].abs();
+            t_fwd = t_fwd.min(exit_time(p[j], k[j], h, inv_a));
+            t_back = t_back.min(exit_time(-p[j], k[j], h, inv_a));
         }
         // With a clamped p both distances are ≥ 0; max(0) guards a non-finite side.
         let t_fwd = t_fwd.max(0.0);
@@ -594,7 +588,8 @@ impl Domain {
         // fmod is exact: u = n·2c + r with r ∈ [0, 2c), so there is no drift however many
         // pieces. A tail in (0, 2c] puts an end that falls on a chord end at the exit of the
         // previous piece, like a crossing at exactly t = s in the periodic fold.
-        let mut tail = u % two_c;
+        // (`u < 2c`, the common case at `λ ≲ L`, is its own remainder: skip the slow fmod.)
+        let mut tail = if u < two_c { u } else { u % two_c };
         if tail <= 0.0 || tail.is_nan() {
             tail = two_c;
         }

@@ -53,48 +53,59 @@ pub fn run_effect(domain: &Domain, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -
     run_effect_folded(domain, p, k, s)
 }
 
-/// The runs that leave the cube (kept out of line so the fast path stays small).
+/// The runs that leave the cube (kept out of line so the fast path stays small). Each
+/// convention has its own out-of-line function, so that the code generated for one does not
+/// depend on the other's (inlining and layout moved the periodic fold's speed by 10% when
+/// they shared a function).
 #[inline(never)]
 fn run_effect_folded(domain: &Domain, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> RunEffect {
     match domain.boundary() {
-        Boundary::Unbounded | Boundary::Antipodal => {
-            let sum = domain.run_summary(p, k, s);
-            let delta = if sum.pieces == 1 {
-                // No crossing (or a parked run, whose only piece has `first_len`).
-                run_displacement(&sum.first_start, k, sum.first_len)
-            } else {
-                a_k(&sum.end, k) - a_k(&sum.first_start, k)
-            };
-            RunEffect {
-                delta,
-                end: sum.end,
-                min_dist_sq: sum.min_dist_sq,
-                pieces: u32::try_from(sum.pieces).unwrap_or(u32::MAX),
-            }
+        Boundary::Unbounded | Boundary::Antipodal => run_effect_telescoped(domain, p, k, s),
+        Boundary::Periodic => run_effect_periodic(domain, p, k, s),
+    }
+}
+
+/// Antipodal (and unbounded) runs: the O(1) summary and the telescoped displacement.
+#[inline(never)]
+fn run_effect_telescoped(domain: &Domain, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> RunEffect {
+    let sum = domain.run_summary(p, k, s);
+    let delta = if sum.pieces == 1 {
+        // No crossing (or a parked run, whose only piece has `first_len`).
+        run_displacement(&sum.first_start, k, sum.first_len)
+    } else {
+        a_k(&sum.end, k) - a_k(&sum.first_start, k)
+    };
+    RunEffect {
+        delta,
+        end: sum.end,
+        min_dist_sq: sum.min_dist_sq,
+        pieces: u32::try_from(sum.pieces).unwrap_or(u32::MAX),
+    }
+}
+
+/// Periodic runs: the fold and the piece sum.
+#[inline(never)]
+fn run_effect_periodic(domain: &Domain, p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> RunEffect {
+    // Two passes: the fold writes pieces into a small buffer, and the kernel runs over the
+    // buffer afterwards. A kernel call inside the fold loop would force the loop's state out of
+    // registers at every piece. Pieces are summed in order either way.
+    let mut acc = PieceSum::default();
+    let mut buf = [(Vector3::zeros(), 0.0); PIECE_BUF];
+    let mut n = 0usize;
+    let end = domain.fold_run(p, k, s, |pc: &Piece| {
+        if n == PIECE_BUF {
+            acc.add_cold(&buf, k);
+            n = 0;
         }
-        Boundary::Periodic => {
-            // Two passes: the fold writes pieces into a small buffer, and the kernel runs over
-            // the buffer afterwards. A kernel call inside the fold loop would force the loop's
-            // state out of registers at every piece. Pieces are summed in order either way.
-            let mut acc = PieceSum::default();
-            let mut buf = [(Vector3::zeros(), 0.0); PIECE_BUF];
-            let mut n = 0usize;
-            let end = domain.fold_run(p, k, s, |pc: &Piece| {
-                if n == PIECE_BUF {
-                    acc.add_cold(&buf, k);
-                    n = 0;
-                }
-                buf[n] = (pc.start, pc.length);
-                n += 1;
-            });
-            acc.add(&buf[..n], k);
-            RunEffect {
-                delta: acc.delta,
-                end,
-                min_dist_sq: acc.min_dist_sq,
-                pieces: acc.pieces,
-            }
-        }
+        buf[n] = (pc.start, pc.length);
+        n += 1;
+    });
+    acc.add(&buf[..n], k);
+    RunEffect {
+        delta: acc.delta,
+        end,
+        min_dist_sq: acc.min_dist_sq,
+        pieces: acc.pieces,
     }
 }
 

@@ -285,8 +285,19 @@ struct ChainBuf {
     s: Vec<f64>,
     x: Vec<Vector3<f64>>,
     /// Displacements of the chain's runs, flat `[Δ₀x, Δ₀y, Δ₀z, Δ₁x, …]`, so that a lag-`l`
-    /// correlation is one dot product of the slice with itself shifted by `3l`.
+    /// correlation is one dot product of the slice with itself shifted by `3l`; then
+    /// [`DOT_CHUNK`] zeros, so that every such dot product runs over whole chunks.
     d: Vec<f64>,
+}
+
+/// Partial sums of [`dot`], and the zero padding of [`ChainBuf::d`].
+const DOT_CHUNK: usize = 16;
+
+/// Length of a dot product over the first `n` entries of a padded [`ChainBuf::d`], rounded up
+/// to whole [`DOT_CHUNK`]s: the extra terms pair an entry with the padding, so they are zero.
+#[inline]
+fn padded(n: usize) -> usize {
+    n.next_multiple_of(DOT_CHUNK)
 }
 
 /// Run one block of `n` sampled chains from stream `block`.
@@ -311,7 +322,7 @@ fn run_block(cfg: &DrrConfig, prop: &Proposal, lags: u32, block: u64, n: u64) ->
         k: vec![Vector3::zeros(); m],
         s: vec![0.0; m],
         x: vec![Vector3::zeros(); m + 1],
-        d: vec![0.0; 3 * m],
+        d: vec![0.0; 3 * m + DOT_CHUNK],
     };
     let w_vertex = prop.w_ends * 2.0 / (m as f64 + 1.0);
     for _ in 0..n {
@@ -360,11 +371,13 @@ fn run_block(cfg: &DrrConfig, prop: &Proposal, lags: u32, block: u64, n: u64) ->
         // 1/q → 0 where q → ∞ (a run end exactly at the tracer): the right limit of Δ²/q,
         // since Δ² grows only like 1/ρ² there while q grows like 1/ρ².
         let w = if q.is_finite() { 1.0 / q } else { 0.0 };
-        let c0 = dot(&b.d, &b.d) / m as f64;
+        let n0 = padded(3 * m);
+        let c0 = dot(&b.d[..n0], &b.d[..n0]) / m as f64;
         let single = finite_or_zero(c0 * w);
         let mut long = single;
         for l in 1..=lags as usize {
-            let n3 = 3 * (m - l);
+            // Terms past run `m − 1 − l` on the left pair with the padding on the right.
+            let n3 = padded(3 * (m - l));
             let cl = dot(&b.d[..n3], &b.d[3 * l..3 * l + n3]) / (m - l) as f64;
             let c = finite_or_zero(2.0 * cl * w);
             t.lags[l - 1].push(c);
@@ -388,17 +401,18 @@ fn record(d: &mut [f64], excluded: &mut u64, j: usize, e: &RunEffect, eps2: f64)
     d[3 * j..3 * j + 3].copy_from_slice(delta.as_slice());
 }
 
-/// `Σ x_i y_i` with four partial sums, so the loop vectorizes (the lag correlations are a
-/// quarter of the estimator's arithmetic with 16 lags).
+/// `Σ x_i y_i` with [`DOT_CHUNK`] partial sums: independent accumulators, so the loop is not
+/// bound by the latency of one chain of additions (the lag correlations are a noticeable part
+/// of the estimator's time with 16 lags). Callers pass whole chunks ([`padded`]).
 #[inline]
 fn dot(x: &[f64], y: &[f64]) -> f64 {
     let n = x.len().min(y.len());
     let (x, y) = (&x[..n], &y[..n]);
-    let mut acc = [0.0; 4];
-    let (xc, yc) = (x.chunks_exact(4), y.chunks_exact(4));
+    let mut acc = [0.0; DOT_CHUNK];
+    let (xc, yc) = (x.chunks_exact(DOT_CHUNK), y.chunks_exact(DOT_CHUNK));
     let (xr, yr) = (xc.remainder(), yc.remainder());
     for (a, b) in xc.zip(yc) {
-        for i in 0..4 {
+        for i in 0..DOT_CHUNK {
             acc[i] += a[i] * b[i];
         }
     }
@@ -406,7 +420,15 @@ fn dot(x: &[f64], y: &[f64]) -> f64 {
     for (a, b) in xr.iter().zip(yr) {
         tail += a * b;
     }
-    (acc[0] + acc[1]) + (acc[2] + acc[3]) + tail
+    // Pairwise, so the reduction is a few vector additions.
+    let mut w = DOT_CHUNK;
+    while w > 1 {
+        w /= 2;
+        for i in 0..w {
+            acc[i] += acc[i + w];
+        }
+    }
+    acc[0] + tail
 }
 
 #[inline]
