@@ -283,10 +283,11 @@ fn box_limits_for_both_conventions() {
         (a - b).abs() < 4.0 * se,
         "x·g(x): {a} at 10, {b} at 1000 (σ {se})"
     );
-    // λ/L → ∞, periodic: g falls from λ/L = 1 to 100 but far more slowly than 1/x (README: still
-    // 0.0485 at 1000): the minimum-image field jumps at the cube faces, each crossing kicks the
-    // tracer, and near-lattice directions drift (tests/domain.rs shows the drift of a lattice
-    // run). Assert the decrease we can resolve within the test budget.
+    // λ/L → ∞, periodic, point dipoles (ε = 0): g falls from λ/L = 1 to 100 but far more
+    // slowly than 1/x, towards a plateau near 0.05 (README, "The collapse figure"): the
+    // minimum-image field jumps at the cube faces, each crossing kicks the tracer, and
+    // near-lattice directions drift (tests/domain.rs shows the drift of a lattice run).
+    // Assert the decrease we can resolve within the test budget.
     let p = |x: f64, n: u64| {
         estimate_drr(&config(Domain::periodic(100.0), x * 100.0, 0.0, n, 53)).ratio
     };
@@ -297,6 +298,25 @@ fn box_limits_for_both_conventions() {
         "{p10:?} {p100:?}"
     );
     assert!(p100.value < 0.1, "{p100:?}");
+    // λ/L → ∞, periodic, with the exclusion ε = a: g → 0 after all. A run sweeps a tube of
+    // volume π a² λ; once that is many box volumes it passes within a of the tracer and is
+    // excluded, except near-lattice directions whose measure vanishes. That happens at
+    // λ ≳ L³/(π a²), so it is not a function of λ/L alone: in a box L = 4a it is complete by
+    // λ/L = 1e4, while at L = 100a the plateau holds beyond λ/L = 1e3.
+    let q = |x: f64, n: u64| estimate_drr(&config(Domain::periodic(4.0), x * 4.0, 1.0, n, 54));
+    let (q1, q10, q_inf) = (q(1.0, 40_000), q(10.0, 40_000), q(1e4, 1_024));
+    assert!(
+        q1.ratio.value > q10.ratio.value + 4.0 * q10.ratio.stderr,
+        "{q1:?} {q10:?}"
+    );
+    assert!(
+        q_inf.ratio.value <= 4.0 * q_inf.ratio.stderr && q_inf.ratio.value < 1e-3,
+        "{q_inf:?}"
+    );
+    assert!(
+        q_inf.excluded_runs as f64 > 0.999 * q_inf.runs as f64,
+        "{q_inf:?}"
+    );
 }
 
 #[test]
