@@ -158,7 +158,8 @@ fn hard_cases_match_scalar_exactly() {
             // s = 0 on the same geometries: exactly zero, via the scalar path.
             check_one_length(&p, k, 0.0);
         }
-        // Huge and tiny |p| at a unit run, and infinite inputs (the scalar gives zero).
+        // Huge and tiny |p| at a unit run, and infinite and NaN inputs (the scalar gives
+        // zero; the closed form's `ok` must reject them without a finiteness test).
         let p = place_everywhere(
             &[
                 Vector3::new(1e200, -3e199, 1e198),
@@ -166,11 +167,15 @@ fn hard_cases_match_scalar_exactly() {
                 Vector3::new(1e46, 0.0, 0.0),
                 Vector3::new(f64::INFINITY, 0.0, 1.0),
                 Vector3::new(0.0, f64::NEG_INFINITY, 1.0),
+                Vector3::new(f64::NAN, 0.0, 1.0),
+                Vector3::new(0.3, f64::NAN, -0.2),
+                Vector3::new(0.3, -0.1, f64::NAN),
             ],
             &Vector3::new(0.3, -0.4, 0.5),
         );
         check_one_length(&p, k, 1.0);
         check_one_length(&p, k, f64::INFINITY);
+        check_one_length(&p, k, f64::NAN);
     }
 }
 

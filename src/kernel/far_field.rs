@@ -118,7 +118,7 @@ const LANES: usize = 8;
 /// vectorizes.
 /// Returns `(Δx, Δy, Δz, ok)`; `ok` is false when the scalar path must decide: the scale
 /// `max(|p|∞, s)` outside `[SCALE_LO, SCALE_HI]`, `s = 0`, a run end (relatively) at the tracer
-/// (`r_min < 1e-20 r_max`), or a non-finite result (NaN or ∞ in the inputs).
+/// (`r_min < 1e-20 r_max`), or NaN or ∞ in the inputs.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn lane(
@@ -158,12 +158,15 @@ pub(crate) fn lane(
     let ra3 = ra * ra * ra;
     let dg = s * sigma * w * (ra3 - (za * za * q + ri2 * rf2) * inv_sum);
     let dh = s * w * (ra3 - za * sigma * q * inv_sum);
-    // `x * 0 == 0` exactly when x is finite; NaN fails every comparison.
-    let ok = (SCALE_LO..=SCALE_HI).contains(&m)
-        & (s != 0.0)
-        & (rmin >= 1e-20 * rmax)
-        & (dg * 0.0 == 0.0)
-        & (dh * 0.0 == 0.0);
+    // These three tests make the result finite, so it needs no finiteness test of its own
+    // (which cost 6 of the lane's ~85 operations):
+    // - inside the scale window, with `r_min ≥ 1e-20 r_max`, nothing overflows or underflows
+    //   (the bounds at `SCALE_LO`);
+    // - a NaN anywhere in `p`, `k` or `s` reaches `r_f` (through `z_f` or `b`), which makes
+    //   `r_min` or `r_max` NaN and the `r_min` test false (NaN fails every comparison; `max`
+    //   in `m` may skip a NaN, this test does not); an infinite `p` or `s` fails the window,
+    //   an infinite `k` makes `r_max` infinite or NaN and fails the `r_min` test.
+    let ok = (SCALE_LO..=SCALE_HI).contains(&m) & (s != 0.0) & (rmin >= 1e-20 * rmax);
     (kx * dg + bx * dh, ky * dg + by * dh, kz * dg + bz * dh, ok)
 }
 
