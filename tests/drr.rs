@@ -2,13 +2,16 @@
 //! limits and its own reported standard errors. Sizes and references: tests/data/drr.toml.
 
 use nalgebra::Vector3;
+use rand::RngExt;
 use serde::Deserialize;
 use stir::domain::Domain;
 use stir::estimate::drr::{estimate_drr, DrrConfig, DrrResult};
 use stir::kernel::quadrature::{integrate, QuadOptions};
+use stir::rng::{stream, Purpose};
+use stir::run::run_effect;
 use stir::scene::{ChainLength, DrrStop};
-use stir::stats::student_t_quantile;
-use stir::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
+use stir::stats::{student_t_quantile, Tally};
+use stir::swimmer::{unit_vector, RunLaw, SwimmerParams, TumbleLaw};
 
 #[derive(Deserialize)]
 struct Reference {
@@ -316,6 +319,63 @@ fn box_limits_for_both_conventions() {
     assert!(
         q_inf.excluded_runs as f64 > 0.999 * q_inf.runs as f64,
         "{q_inf:?}"
+    );
+}
+
+/// `D/D_bulk` by plain Monte Carlo: chains of `2m` runs of length `λ` with uniform tumbles,
+/// placed uniformly in the box, evaluated forwards with `run_effect`; no importance sampling.
+/// With `ε > 0` the integrand is bounded, so the variance is finite. Ratio:
+/// `V_box E[C] / (8πλ)`, `C = (1/M) Σ|Δ_j|² + 2 Σ_l (1/(M−l)) Σ_j Δ_j·Δ_{j+l}` (κ/V = 1).
+fn plain_uniform_ratio(domain: Domain, lambda: f64, eps: f64, m: usize, n: u64) -> (f64, f64) {
+    let l = domain.side().unwrap();
+    let h = 0.5 * l;
+    let runs = 2 * m;
+    let mut t = Tally::default();
+    let mut rng = stream(77, Purpose::SelfCheck, 9);
+    let mut d = vec![Vector3::zeros(); runs];
+    for _ in 0..n {
+        let mut x = Vector3::new(
+            h * (2.0 * rng.random::<f64>() - 1.0),
+            h * (2.0 * rng.random::<f64>() - 1.0),
+            h * (2.0 * rng.random::<f64>() - 1.0),
+        );
+        for dj in d.iter_mut() {
+            let e = run_effect(&domain, &x, &unit_vector(&mut rng), lambda);
+            *dj = if e.min_dist_sq < eps * eps {
+                Vector3::zeros()
+            } else {
+                e.delta
+            };
+            x = e.end;
+        }
+        let mut c = d.iter().map(|v| v.norm_squared()).sum::<f64>() / runs as f64;
+        for lag in 1..=m {
+            let sum: f64 = (0..runs - lag).map(|j| d[j].dot(&d[j + lag])).sum();
+            c += 2.0 * sum / (runs - lag) as f64;
+        }
+        t.push(c * l * l * l / (8.0 * std::f64::consts::PI * lambda));
+    }
+    (t.mean(), t.stderr())
+}
+
+#[test]
+fn importance_sampling_matches_plain_sampling_for_long_antipodal_chains() {
+    // Antipodal runs of 10 L wrap about 10 times, and the end of such a run moves by ~10 δ
+    // when its start moves by δ: along a chain of 32 runs, rounding grows to the box size.
+    // The estimator must therefore never assume that two evaluations of a chain (say, folded
+    // back from the placed vertex and then forwards again) pass through the same points; an
+    // earlier version did, and was 11% off here. Plain uniform sampling, which evaluates each
+    // chain once, forwards, is the independent reference.
+    let domain = Domain::antipodal(10.0);
+    let (plain, plain_se) = plain_uniform_ratio(domain, 100.0, 1.0, 16, 20_000);
+    let mut c = config(domain, 100.0, 1.0, 20_000, 58);
+    c.chain = ChainLength::Lags(16);
+    let r = estimate_drr(&c);
+    let se = (plain_se.powi(2) + r.ratio.stderr.powi(2)).sqrt();
+    assert!(
+        (r.ratio.value - plain).abs() < 4.0 * se,
+        "importance-sampled {:?} vs plain {plain} ± {plain_se}",
+        r.ratio
     );
 }
 
