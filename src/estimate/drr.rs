@@ -356,6 +356,11 @@ fn run_block(cfg: &DrrConfig, prop: &Proposal, lags: u32, block: u64, n: u64) ->
         // runs before it backwards. A run traversed backwards (from its end along `−k`) has the
         // same folded path and the same displacement, `A_{−k} = −A_k` being linear in `k`, so
         // the vertices before `v` come out of the evaluation itself and need no separate fold.
+        // Each vertex is computed exactly once, and `q` is evaluated at those very points. That
+        // is needed, not only faster: an antipodal run that wraps n times moves its end by ~n δ
+        // when its start moves by δ, so two evaluations of a long chain (folded back, then
+        // forwards again) drift apart to the size of the box, and the weight of one would not
+        // belong to the other (tests/drr.rs compares with plain uniform sampling).
         for j in v..m {
             let e = run_effect(domain, &b.x[j], &b.k[j], b.s[j]);
             b.x[j + 1] = e.end;
