@@ -346,12 +346,27 @@ fn drr_scene_from_flags(
         m.run_law,
         toml_f(lambda)
     );
+    // The flag's own syntax is checked here, so that its errors name the flag's forms (the
+    // scene's law names and a TOML syntax error would not); the values' ranges are the scene
+    // validator's.
+    let number = |form: &str, v: &str| -> Result<String> {
+        match v.trim().parse::<f64>() {
+            Ok(x) => Ok(toml_f(x)),
+            Err(_) => anyhow::bail!("command line: --tumble {form} = {v:?}: not a number"),
+        }
+    };
     t += &match m.tumble.split_once(':') {
-        None => format!("tumble = {{ law = {:?} }}\n", m.tumble),
-        Some(("angle", v)) => format!("tumble = {{ law = \"fixed_angle\", angle_deg = {v} }}\n"),
-        Some(("cos", v)) => format!("tumble = {{ law = \"mean_cosine\", mean_cosine = {v} }}\n"),
-        Some((other, _)) => anyhow::bail!(
-            "command line: --tumble = {:?}: unknown law {other:?}; use uniform, angle:DEG or cos:G",
+        None if m.tumble == "uniform" => "tumble = { law = \"uniform\" }\n".to_string(),
+        Some(("angle", v)) => format!(
+            "tumble = {{ law = \"fixed_angle\", angle_deg = {} }}\n",
+            number("angle:DEG", v)?
+        ),
+        Some(("cos", v)) => format!(
+            "tumble = {{ law = \"mean_cosine\", mean_cosine = {} }}\n",
+            number("cos:G", v)?
+        ),
+        _ => anyhow::bail!(
+            "command line: --tumble = {:?}: unknown tumble law; use uniform, angle:DEG or cos:G",
             m.tumble
         ),
     };

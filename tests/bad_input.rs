@@ -101,3 +101,55 @@ fn every_bad_scene_fails_with_its_expected_message() {
         fails.join("\n")
     );
 }
+
+/// Bad `stir drr` flags: exit code 2, no panic, one `error: ` line that names the flag (in the
+/// form the user typed it) and the allowed values or range.
+#[test]
+fn bad_drr_flags_fail_with_the_flag_named() {
+    let cases: &[(&[&str], &[&str])] = &[
+        (
+            &["--tumble", "bogus"],
+            &["--tumble", "\"bogus\"", "uniform, angle:DEG or cos:G"],
+        ),
+        (
+            &["--tumble", "angle:abc"],
+            &["--tumble angle:DEG", "\"abc\"", "not a number"],
+        ),
+        (&["--tumble", "cos:2"], &["--tumble cos:G", "(-1, 1)"]),
+        (&["--lambda", "-1"], &["--lambda", "-1", "> 0"]),
+        (
+            &["--bc", "periodic", "--box", "1.5"],
+            &["--box", "1.5", "diameter"],
+        ),
+        (&["--samples", "0"], &["--samples", "≥ 1"]),
+        (
+            &["--bc", "nowhere"],
+            &["--bc", "nowhere", "unbounded, periodic, antipodal"],
+        ),
+    ];
+    let mut fails = Vec::new();
+    for (args, expects) in cases {
+        let out = Command::new(env!("CARGO_BIN_EXE_stir"))
+            .arg("drr")
+            .args(*args)
+            .output()
+            .expect("the stir binary runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let mut fail = |what: &str| fails.push(format!("{args:?}: {what}\n  stderr: {stderr:?}"));
+        if out.status.code() != Some(2) {
+            fail(&format!("exit code {:?}, expected 2", out.status.code()));
+        }
+        if stderr.contains("panicked") || !stderr.starts_with("error: ") {
+            fail("no clean `error: ` line");
+        }
+        if !out.stdout.is_empty() {
+            fail("wrote to stdout");
+        }
+        for e in *expects {
+            if !stderr.contains(e) {
+                fail(&format!("missing expected fragment {e:?}"));
+            }
+        }
+    }
+    assert!(fails.is_empty(), "{}", fails.join("\n"));
+}
