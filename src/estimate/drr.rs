@@ -22,8 +22,8 @@
 //!   `g(ρ) = R/(ρ+R)²` truncated at `ρ_max` (`L/2` in a box, ∞ in open space), so the 3-D
 //!   density is `q(ρ) = g(ρ) / (4πρ² G(ρ_max))`, `∝ 1/(Rρ²)` near the tracer and `∝ R/ρ⁴` far away;
 //! - `end`: the same law for the end of run 0; run 0 is then evaluated backwards from its end
-//!   (folding preserves volume, so the start's density is `q(|end|)`). The chains of
-//!   [`run_block`] place any vertex this way.
+//!   (folding preserves volume, so the start's density is `q(|end|)`). A chain of runs
+//!   places any of its vertices this way.
 //!
 //! With `R ≈ λ̄` this density tracks `|Δ|²` both near the ends (`1/ρ²`) and in the far field
 //! (`λ²/ρ⁴`), so `|Δ|²/q_mix` is bounded: finite variance, and a relative error per sample that
