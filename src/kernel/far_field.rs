@@ -32,9 +32,10 @@ use nalgebra::Vector3;
 /// checks compare `|p|²` with `R_ZERO²`, which must not underflow to zero.)
 const R_ZERO: f64 = 1e-150;
 
-/// Inside `[SCALE_LO, SCALE_HI]` the closed form neither overflows nor loses digits to
-/// subnormals (it forms `r⁷ ≤ (3·10⁴⁰)⁷`, and `r_min³ r_max⁴ ≥ 10⁻⁶⁰ (10⁻³⁰/2)⁷` on the
-/// lanes it accepts), so the rescaling path is skipped.
+/// With the scale `max(|p|, s)` inside `[SCALE_LO, SCALE_HI]` the closed form neither
+/// overflows nor loses digits to subnormals (it forms `r⁷ ≤ (3·10⁴⁰)⁷`, and
+/// `r_min³ r_max⁴ ≥ 10⁻⁶⁰ (10⁻³⁰/2)⁷` on the lanes it accepts), so the rescaling path is
+/// skipped.
 const SCALE_LO: f64 = 1e-30;
 const SCALE_HI: f64 = 1e40;
 
@@ -83,7 +84,7 @@ pub fn run_displacement(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector3<f
     if !(m > 0.0) || !m.is_finite() {
         return Vector3::zeros();
     }
-    if (SCALE_LO..=SCALE_HI).contains(&m) {
+    if in_window(p.norm_squared(), s) {
         run_displacement_scaled(p, k, s)
     } else {
         // A_k is homogeneous of degree −1: Δ(p, s) = Δ(p/m, s/m) / m.
@@ -93,7 +94,7 @@ pub fn run_displacement(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector3<f
     }
 }
 
-/// The closed form for moderately scaled inputs (`max(|p|∞, s)` in `[1e-30, 1e40]`).
+/// The closed form for moderately scaled inputs (`max(|p|, s)` in `[1e-30, 1e40]`, [`in_window`]).
 #[inline]
 fn run_displacement_scaled(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector3<f64> {
     // One formula for the scalar and the batch kernels: `lane` is the closed form.
@@ -109,6 +110,13 @@ fn run_displacement_scaled(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector
     a_k(&(p + k * s), k) - a_k(p, k)
 }
 
+/// Whether the scale `max(|p|, s)` (from `|p|²` and `s`) lies in `[SCALE_LO, SCALE_HI]`,
+/// where the closed form needs no rescaling. Squares, so that `lane` reuses its `|p|²`.
+#[inline(always)]
+fn in_window(p2: f64, s: f64) -> bool {
+    (SCALE_LO * SCALE_LO..=SCALE_HI * SCALE_HI).contains(&p2.max(s * s))
+}
+
 /// Lanes per block of the batch kernels: one AVX-512 register of `f64` (two AVX2 registers).
 const LANES: usize = 8;
 
@@ -117,7 +125,7 @@ const LANES: usize = 8;
 /// `run::run_effect`. Straight-line arithmetic with selects, so that a block of lanes
 /// vectorizes.
 /// Returns `(Δx, Δy, Δz, ok)`; `ok` is false when the scalar path must decide: the scale
-/// `max(|p|∞, s)` outside `[SCALE_LO, SCALE_HI]`, `s = 0`, a run end (relatively) at the tracer
+/// `max(|p|, s)` outside `[SCALE_LO, SCALE_HI]`, `s = 0`, a run end (relatively) at the tracer
 /// (`r_min < 1e-20 r_max`), or NaN or ∞ in the inputs.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
@@ -130,7 +138,6 @@ pub(crate) fn lane(
     kz: f64,
     s: f64,
 ) -> (f64, f64, f64, bool) {
-    let m = px.abs().max(py.abs()).max(pz.abs()).max(s);
     let zi = kx * px + ky * py + kz * pz;
     let zf = zi + s;
     let bx = px - kx * zi;
@@ -166,7 +173,7 @@ pub(crate) fn lane(
     //   `r_min` or `r_max` NaN and the `r_min` test false (NaN fails every comparison; `max`
     //   in `m` may skip a NaN, this test does not); an infinite `p` or `s` fails the window,
     //   an infinite `k` makes `r_max` infinite or NaN and fails the `r_min` test.
-    let ok = (SCALE_LO..=SCALE_HI).contains(&m) & (s != 0.0) & (rmin >= 1e-20 * rmax);
+    let ok = in_window(ri2, s) & (s != 0.0) & (rmin >= 1e-20 * rmax);
     (kx * dg + bx * dh, ky * dg + by * dh, kz * dg + bz * dh, ok)
 }
 
