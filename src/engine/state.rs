@@ -241,6 +241,14 @@ struct Scratch {
 /// One swimmer's pairs `p_ij` (length), structure of arrays `[x, y, z]`, `T` each.
 type Rel<'a> = [&'a [f64]; 3];
 
+/// The first `nt` pairs of `rel` (the pass's tracers), so that the loops over them index
+/// slices of one known length and need no bounds checks.
+#[inline(always)]
+fn rel_prefix(rel: Rel, nt: usize) -> Rel {
+    let [px, py, pz] = rel;
+    [&px[..nt], &py[..nt], &pz[..nt]]
+}
+
 #[inline(always)]
 fn rel_at(rel: Rel, i: usize) -> Vector3<f64> {
     Vector3::new(rel[0][i], rel[1][i], rel[2][i])
@@ -456,8 +464,7 @@ impl Scratch {
         if nt == 0 {
             return 0;
         }
-        let [px, py, pz] = rel;
-        let (px, py, pz) = (&px[..nt], &py[..nt], &pz[..nt]);
+        let [px, py, pz] = rel_prefix(rel, nt);
         let (d2, len1) = (&mut self.d2[..nt], &mut self.len1[..nt]);
         let (first, leave) = (&mut self.first[..nt], &mut self.leave[..nt]);
         let h = geo.half;
@@ -511,8 +518,7 @@ impl Scratch {
         if nt == 0 {
             return 0;
         }
-        let [px, py, pz] = rel;
-        let (px, py, pz) = (&px[..nt], &py[..nt], &pz[..nt]);
+        let [px, py, pz] = rel_prefix(rel, nt);
         let (d2, leave) = (&mut self.d2[..nt], &mut self.leave[..nt]);
         for i in 0..nt {
             let p = Vector3::new(px[i], py[i], pz[i]);
