@@ -277,6 +277,11 @@ struct Pieces {
     /// `u32::MAX` for a one-crossing lane, else the first of its appended pieces.
     extra_a: Vec<u32>,
     extra_b: Vec<u32>,
+    /// 1 for a folded lane that is not a one-crossing run (its pieces are appended).
+    other: Vec<u8>,
+    /// The folded lanes `f` that are not one-crossing runs, ascending (the first `n_other`).
+    others: Vec<u32>,
+    n_other: usize,
     /// Folded lanes in this pass.
     n: usize,
 }
@@ -305,6 +310,10 @@ impl Pieces {
         self.extra_a.resize(n, 0);
         self.extra_b.clear();
         self.extra_b.resize(n, 0);
+        self.other.clear();
+        self.other.resize(n, 0);
+        self.others.clear();
+        self.others.resize(n.max(1), 0);
         let [px, py, pz] = rel;
         let (x, y, z, len) = (
             &mut self.x[..n],
@@ -320,7 +329,7 @@ impl Pieces {
             y[f] = py[i];
             z[f] = pz[i];
         }
-        let extra = &mut self.extra_a[..n];
+        let (extra, other) = (&mut self.extra_a[..n], &mut self.other[..n]);
         for f in 0..n {
             let p = Vector3::new(x[f], y[f], z[f]);
             // The first piece, `p → face`, is the main batch's (`fold_one_crossing_raw` only
@@ -331,14 +340,20 @@ impl Pieces {
             z[f] = b.start.z;
             len[f] = b.length;
             extra[f] = if ok { u32::MAX } else { 0 };
+            other[f] = u8::from(!ok);
         }
-        for (f, &i) in out.iter().enumerate() {
-            if self.extra_a[f] == u32::MAX {
-                continue;
-            }
+        // The few other lanes through a compacted list: a branch on `ok` per lane would
+        // mispredict at each of them.
+        self.n_other = if n > 0 {
+            compact(&self.other[..n], &mut self.others[..n])
+        } else {
+            0
+        };
+        for o in 0..self.n_other {
+            let f = self.others[o] as usize;
             // Not a one-crossing run: its slot keeps whatever the branch-free pass wrote
             // (evaluated, never used), and its real pieces are appended.
-            let i = i as usize;
+            let i = out[f] as usize;
             let mut skip = first[i] == 1;
             self.extra_a[f] = self.len.len() as u32;
             domain.fold_run(&rel_at(rel, i), k, s, |pc| {
@@ -610,7 +625,6 @@ fn run_effects<const DISPLACE: bool>(
             }
         }
     }
-    let n_straight_ex = sc.excluded.len();
     let out = &sc.out[..n_out];
     fn set(ex: &mut [f64], ey: &mut [f64], ez: &mut [f64], i: usize, d: Vector3<f64>) {
         ex[i] = d.x;
@@ -628,18 +642,47 @@ fn run_effects<const DISPLACE: bool>(
                 pc.evaluate(k);
             }
         }
-        for (f, &i) in out.iter().enumerate() {
-            let iu = i as usize;
-            let d = if pc.lane_min(f, sc.d2[iu]) < eps_sq {
-                sc.excluded.push(i);
-                Vector3::zeros()
-            } else if DISPLACE {
-                let d1 = Vector3::new(sc.dx[iu], sc.dy[iu], sc.dz[iu]);
-                pc.lane_sum(f, d1, sc.first[iu] == 1)
-            } else {
-                continue;
-            };
-            set(&mut sc.dx, &mut sc.dy, &mut sc.dz, iu, d);
+        // Folded lanes in two tight passes over local slices (so that pushing an exclusion
+        // does not make the compiler reload every vector's pointer): first every lane as if it
+        // crossed one face once (second piece at `f`), branch-free, keeping the others'
+        // first-piece results untouched, then the others from their compacted list. Each sums
+        // its pieces as [`Pieces::lane_sum`] does.
+        let nf = out.len();
+        let (dx, dy, dz) = (&mut sc.dx[..nt], &mut sc.dy[..nt], &mut sc.dz[..nt]);
+        let (d2, first) = (&sc.d2[..nt], &sc.first[..nt]);
+        let excluded = &mut sc.excluded;
+        if nf > 0 {
+            let (extra, pd2) = (&pc.extra_a[..nf], &pc.d2[..nf]);
+            for f in 0..nf {
+                let i = out[f] as usize;
+                let one = extra[f] == u32::MAX;
+                if one & (d2[i].min(pd2[f]) < eps_sq) {
+                    excluded.push(out[f]);
+                    set(dx, dy, dz, i, Vector3::zeros());
+                } else if DISPLACE {
+                    let d1 = Vector3::new(dx[i], dy[i], dz[i]);
+                    let mut d = Vector3::zeros();
+                    if first[i] == 1 {
+                        d += d1;
+                    }
+                    d += Vector3::new(pc.dx[f], pc.dy[f], pc.dz[f]);
+                    set(dx, dy, dz, i, if one { d } else { d1 });
+                }
+            }
+            for &f in &pc.others[..pc.n_other] {
+                let f = f as usize;
+                let i = out[f] as usize;
+                let d = if pc.lane_min(f, d2[i]) < eps_sq {
+                    excluded.push(out[f]);
+                    Vector3::zeros()
+                } else if DISPLACE {
+                    let d1 = Vector3::new(dx[i], dy[i], dz[i]);
+                    pc.lane_sum(f, d1, first[i] == 1)
+                } else {
+                    continue;
+                };
+                set(dx, dy, dz, i, d);
+            }
         }
     } else {
         for &i in out {
@@ -653,7 +696,8 @@ fn run_effects<const DISPLACE: bool>(
             set(&mut sc.dx, &mut sc.dy, &mut sc.dz, i as usize, d);
         }
     }
-    if n_straight_ex > 0 && sc.excluded.len() > n_straight_ex {
+    // Straight, one-crossing and other folded lanes are pushed in three groups.
+    if !sc.excluded.is_sorted() {
         sc.excluded.sort_unstable();
     }
 }
