@@ -92,6 +92,7 @@ use crate::domain::{exit_time, segment_min_dist_sq, Boundary, Domain};
 use crate::kernel::far_field::{run_displacement_batch, run_displacement_batch_lengths};
 use crate::rng::{stream, Purpose, Stream};
 use crate::run::run_effect;
+use crate::simd::compact;
 use crate::swimmer::{unit_vector, RunLaw, TumbleLaw};
 
 /// Offset added to the realization index to derive the thermal-noise stream, so that turning
@@ -547,20 +548,6 @@ impl Scratch {
         }
         compact(leave, &mut self.out[..nt])
     }
-}
-
-/// The indices of the nonzero `flags` (0 or 1), ascending, into the front of `out` (as long as
-/// `flags`, non-empty); returns how many. A separate pass from the one that sets the flags, so
-/// that one vectorizes; unconditional store, conditional advance: no branch.
-#[inline(always)]
-fn compact(flags: &[u8], out: &mut [u32]) -> usize {
-    let last = out.len() - 1;
-    let mut n = 0;
-    for (i, &f) in flags.iter().enumerate() {
-        out[n.min(last)] = i as u32;
-        n += usize::from(f);
-    }
-    n
 }
 
 /// The effect of the run along `k` with (examined) length `s` from the pairs `rel` (swimmer

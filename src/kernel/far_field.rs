@@ -26,6 +26,10 @@
 
 use nalgebra::Vector3;
 
+#[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+use crate::simd::F64x8;
+use crate::simd::Real;
+
 /// Radii below this (relative to the run's length scale) are treated as the tracer itself:
 /// `A_k(0) := 0`, so a run end exactly at the tracer never emits NaN or inf. Such a run is a
 /// near pass that the caller excludes or integrates separately. (1e-150, not smaller: the
@@ -113,17 +117,16 @@ fn run_displacement_scaled(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Vector
 /// Whether the scale `max(|p|, s)` (from `|p|²` and `s`) lies in `[SCALE_LO, SCALE_HI]`,
 /// where the closed form needs no rescaling. Squares, so that `lane` reuses its `|p|²`.
 #[inline(always)]
-fn in_window(p2: f64, s: f64) -> bool {
-    (SCALE_LO * SCALE_LO..=SCALE_HI * SCALE_HI).contains(&p2.max(s * s))
+fn in_window<T: Real>(p2: T, s: T) -> T::Mask {
+    let m = p2.max(s * s);
+    T::splat(SCALE_LO * SCALE_LO).le(m) & m.le(T::splat(SCALE_HI * SCALE_HI))
 }
 
 /// Lanes per block of the batch kernels: one AVX-512 register of `f64` (two AVX2 registers).
 const LANES: usize = 8;
 
-/// One lane of the closed form (the module docs derive it): the only copy of the formula,
-/// used by the scalar [`run_displacement`], the batch kernels and the periodic piece sums of
-/// `run::run_effect`. Straight-line arithmetic with selects, so that a block of lanes
-/// vectorizes.
+/// One lane of the closed form (the module docs derive it) in `f64`: [`lane_of`], used by
+/// the scalar [`run_displacement`] and the periodic piece sums of `run::run_effect`.
 /// Returns `(Δx, Δy, Δz, ok)`; `ok` is false when the scalar path must decide: the scale
 /// `max(|p|, s)` outside `[SCALE_LO, SCALE_HI]`, `s = 0`, a run end (relatively) at the tracer
 /// (`r_min < 1e-20 r_max`), or NaN or ∞ in the inputs.
@@ -138,6 +141,16 @@ pub(crate) fn lane(
     kz: f64,
     s: f64,
 ) -> (f64, f64, f64, bool) {
+    lane_of(px, py, pz, kx, ky, kz, s)
+}
+
+/// The closed form, the only copy of the formula, in any [`Real`]: `f64` for one lane, or a
+/// vector of lanes for the batch kernels (each vector lane equals the `f64` result bit for
+/// bit). Straight-line arithmetic with selects, so that a block of `f64` lanes also
+/// vectorizes by itself. Returns `(Δx, Δy, Δz, ok)` as [`lane`] does, `ok` per lane.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn lane_of<T: Real>(px: T, py: T, pz: T, kx: T, ky: T, kz: T, s: T) -> (T, T, T, T::Mask) {
     let zi = kx * px + ky * py + kz * pz;
     let zf = zi + s;
     let bx = px - kx * zi;
@@ -148,20 +161,20 @@ pub(crate) fn lane(
     let rf2 = b2 + zf * zf;
     let ri = ri2.sqrt();
     let rf = rf2.sqrt();
-    let near_i = ri <= rf;
-    let rmin = if near_i { ri } else { rf };
-    let rmax = if near_i { rf } else { ri };
+    let near_i = ri.le(rf);
+    let rmin = T::select(near_i, ri, rf);
+    let rmax = T::select(near_i, rf, ri);
     let sigma = zi + zf;
     let sum = ri + rf;
     let cube = ri2 * ri * rf2 * rf;
     // One division for both reciprocals `1/(r_i + r_f)` and `1/(r_i³ r_f³)`: divisions (with
     // the two square roots) dominate the lane's cost, and this costs one extra rounding.
-    let t = 1.0 / (cube * sum);
+    let t = T::splat(1.0) / (cube * sum);
     let inv_sum = t * cube;
     let w = t * sum;
     let q = ri2 + ri * rf + rf2;
     let ra = rmin;
-    let za = if near_i { zi } else { zf };
+    let za = T::select(near_i, zi, zf);
     let ra3 = ra * ra * ra;
     let dg = s * sigma * w * (ra3 - (za * za * q + ri2 * rf2) * inv_sum);
     let dh = s * w * (ra3 - za * sigma * q * inv_sum);
@@ -173,8 +186,64 @@ pub(crate) fn lane(
     //   `r_min` or `r_max` NaN and the `r_min` test false (NaN fails every comparison; `max`
     //   in `m` may skip a NaN, this test does not); an infinite `p` or `s` fails the window,
     //   an infinite `k` makes `r_max` infinite or NaN and fails the `r_min` test.
-    let ok = in_window(ri2, s) & (s != 0.0) & (rmin >= 1e-20 * rmax);
+    let ok = in_window(ri2, s) & s.ne(T::splat(0.0)) & rmin.ge(T::splat(1e-20) * rmax);
     (kx * dg + bx * dh, ky * dg + by * dh, kz * dg + bz * dh, ok)
+}
+
+/// One block of [`LANES`] lanes of the closed form into `dx, dy, dz`; returns each lane's `ok`.
+/// With AVX-512, in one 512-bit register per quantity ([`F64x8`]).
+#[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn block(
+    px: &[f64; LANES],
+    py: &[f64; LANES],
+    pz: &[f64; LANES],
+    (kx, ky, kz): (f64, f64, f64),
+    s: &[f64; LANES],
+    dx: &mut [f64; LANES],
+    dy: &mut [f64; LANES],
+    dz: &mut [f64; LANES],
+) -> [bool; LANES] {
+    let (x, y, z, good) = lane_of(
+        F64x8::load(px),
+        F64x8::load(py),
+        F64x8::load(pz),
+        F64x8::splat(kx),
+        F64x8::splat(ky),
+        F64x8::splat(kz),
+        F64x8::load(s),
+    );
+    x.store(dx);
+    y.store(dy);
+    z.store(dz);
+    std::array::from_fn(|l| good & (1 << l) != 0)
+}
+
+/// One block of [`LANES`] lanes of the closed form into `dx, dy, dz`; returns each lane's `ok`.
+/// Without AVX-512, lane by lane in `f64` (the compiler vectorizes the loop).
+#[cfg(not(all(target_arch = "x86_64", target_feature = "avx512f")))]
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn block(
+    px: &[f64; LANES],
+    py: &[f64; LANES],
+    pz: &[f64; LANES],
+    (kx, ky, kz): (f64, f64, f64),
+    s: &[f64; LANES],
+    dx: &mut [f64; LANES],
+    dy: &mut [f64; LANES],
+    dz: &mut [f64; LANES],
+) -> [bool; LANES] {
+    let mut ok = [false; LANES];
+    for l in 0..LANES {
+        let (x, y, z, good) = lane(px[l], py[l], pz[l], kx, ky, kz, s[l]);
+        dx[l] = x;
+        dy[l] = y;
+        dz[l] = z;
+        ok[l] = good;
+    }
+    ok
 }
 
 /// The scalar path for one lane of a batch.
@@ -224,14 +293,7 @@ fn batch_with(
         for (l, v) in sl.iter_mut().enumerate() {
             *v = s(o + l);
         }
-        let mut ok = [false; LANES];
-        for l in 0..LANES {
-            let (x, y, z, good) = lane(bpx[l], bpy[l], bpz[l], kx, ky, kz, sl[l]);
-            bdx[l] = x;
-            bdy[l] = y;
-            bdz[l] = z;
-            ok[l] = good;
-        }
+        let ok = block(bpx, bpy, bpz, (kx, ky, kz), &sl, bdx, bdy, bdz);
         if !ok.iter().fold(true, |a, &b| a & b) {
             for l in 0..LANES {
                 if !ok[l] {
