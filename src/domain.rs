@@ -50,6 +50,8 @@
 
 use nalgebra::Vector3;
 
+use crate::simd::Real;
+
 /// Two axis crossings closer than this (times `L`, in run length) are merged into one edge or
 /// corner crossing. Merging moves a piece end by at most this much, well inside rounding of
 /// long runs and inside the box tolerance of [`Domain::contains`].
@@ -941,13 +943,20 @@ fn fold_periodic_once<F: FnMut(&Piece)>(
 /// they agree bitwise on where a run first leaves the cube.
 #[inline(always)]
 pub fn exit_time(x: f64, kj: f64, h: f64, inv_a: f64) -> f64 {
+    exit_time_of(x, kj, h, inv_a)
+}
+
+/// [`exit_time`] for `f64` or a vector of starts `x` (the engine's classification pass), one
+/// formula for both.
+#[inline(always)]
+pub(crate) fn exit_time_of<T: Real>(x: T, kj: f64, h: T, inv_a: T) -> T {
     // Selects rather than a branch on the sign of k_j (random, so it would mispredict).
     // `h − sgn x` is `h − x` or `h + x` exactly.
-    let sgn = 1.0f64.copysign(kj);
+    let sgn = T::splat(1.0f64.copysign(kj));
     if kj.abs() > 0.0 {
         (h - sgn * x) * inv_a
     } else {
-        f64::INFINITY
+        T::splat(f64::INFINITY)
     }
 }
 

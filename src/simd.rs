@@ -13,16 +13,26 @@
 //! approximate reciprocal), in the same order, so a vector lane equals the scalar result bit
 //! for bit wherever the closed form accepts the lane (pinned by the batch-kernel tests).
 
-use std::ops::{Add, BitAnd, Div, Mul, Sub};
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Sub};
 
 /// Numbers the closed form is written in: `f64`, or a vector of `f64` lanes with a lane mask.
 pub(crate) trait Real:
-    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self>
+    Copy
+    + Add<Output = Self>
+    + Sub<Output = Self>
+    + Mul<Output = Self>
+    + Div<Output = Self>
+    + Neg<Output = Self>
 {
     /// The result of a comparison: `bool`, or one bit per lane.
-    type Mask: Copy + BitAnd<Output = Self::Mask>;
+    type Mask: Copy + BitAnd<Output = Self::Mask> + BitOr<Output = Self::Mask>;
     fn splat(x: f64) -> Self;
     fn sqrt(self) -> Self;
+    fn abs(self) -> Self;
+    /// `self > o` (false when either is NaN).
+    fn gt(self, o: Self) -> Self::Mask;
+    /// The smaller of the two as [`f64::min`] takes it: a NaN operand gives the other.
+    fn min(self, o: Self) -> Self;
     /// `self ≤ o` (false when either is NaN).
     fn le(self, o: Self) -> Self::Mask;
     /// `self ≥ o` (false when either is NaN).
@@ -46,6 +56,18 @@ impl Real for f64 {
     #[inline(always)]
     fn sqrt(self) -> f64 {
         f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn abs(self) -> f64 {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn gt(self, o: f64) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn min(self, o: f64) -> f64 {
+        f64::min(self, o)
     }
     #[inline(always)]
     fn le(self, o: f64) -> bool {
@@ -118,7 +140,7 @@ mod avx512 {
 
     use super::Real;
     use std::arch::x86_64::*;
-    use std::ops::{Add, Div, Mul, Sub};
+    use std::ops::{Add, Div, Mul, Neg, Sub};
 
     /// [`super::compact`] over whole blocks of 16 flags: each block's mask compresses the
     /// block's indices into the next free entries of `out` (one 64-byte store, so 16 entries
@@ -177,6 +199,20 @@ mod avx512 {
     binary!(Mul, mul, _mm512_mul_pd);
     binary!(Div, div, _mm512_div_pd);
 
+    impl Neg for F64x8 {
+        type Output = F64x8;
+        #[inline(always)]
+        fn neg(self) -> F64x8 {
+            // Flip the sign bit, as `-x` does for an `f64`.
+            F64x8(unsafe {
+                _mm512_castsi512_pd(_mm512_xor_si512(
+                    _mm512_castpd_si512(self.0),
+                    _mm512_set1_epi64(i64::MIN),
+                ))
+            })
+        }
+    }
+
     impl Real for F64x8 {
         type Mask = __mmask8;
         #[inline(always)]
@@ -186,6 +222,24 @@ mod avx512 {
         #[inline(always)]
         fn sqrt(self) -> F64x8 {
             F64x8(unsafe { _mm512_sqrt_pd(self.0) })
+        }
+        #[inline(always)]
+        fn abs(self) -> F64x8 {
+            F64x8(unsafe { _mm512_abs_pd(self.0) })
+        }
+        #[inline(always)]
+        fn gt(self, o: F64x8) -> __mmask8 {
+            unsafe { _mm512_cmp_pd_mask::<_CMP_GT_OQ>(self.0, o.0) }
+        }
+        #[inline(always)]
+        fn min(self, o: F64x8) -> F64x8 {
+            // `minpd` returns its second operand when either is NaN: with `(o, self)` that is
+            // `self` when `o` is NaN, and the select gives `o` when `self` is NaN.
+            unsafe {
+                let m = _mm512_min_pd(o.0, self.0);
+                let nan = _mm512_cmp_pd_mask::<_CMP_UNORD_Q>(self.0, self.0);
+                F64x8(_mm512_mask_blend_pd(nan, m, o.0))
+            }
         }
         #[inline(always)]
         fn le(self, o: F64x8) -> __mmask8 {

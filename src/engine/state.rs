@@ -88,11 +88,11 @@ use rand_distr::StandardNormal;
 
 use super::msd::{Counters, RealizationSums};
 use super::queue::EventQueue;
-use crate::domain::{exit_time, segment_min_dist_sq, Boundary, Domain};
+use crate::domain::{exit_time_of, segment_min_dist_sq, Boundary, Domain};
 use crate::kernel::far_field::{run_displacement_batch, run_displacement_batch_lengths};
 use crate::rng::{stream, Purpose, Stream};
 use crate::run::run_effect;
-use crate::simd::compact;
+use crate::simd::{compact, Real};
 use crate::swimmer::{unit_vector, RunLaw, TumbleLaw};
 
 /// Offset added to the realization index to derive the thermal-noise stream, so that turning
@@ -288,6 +288,32 @@ struct Pieces {
 }
 
 impl Pieces {
+    /// Buffers for `nt` lanes, allocated up front: a pass then never reallocates (at `λ ≲ L`,
+    /// no more than every lane plus a block of padding is ever folded), and the buffers are
+    /// allocated together by the thread that makes the pass. Grown on demand during the first
+    /// passes, on whichever thread ran them, the buffers of two threads' passes ended up
+    /// interleaved on the heap, and the cache lines they shared cut the 2-thread throughput by
+    /// a fifth at λ/L = 0.2.
+    fn with_capacity(nt: usize) -> Pieces {
+        let c = nt + 16;
+        Pieces {
+            x: Vec::with_capacity(c),
+            y: Vec::with_capacity(c),
+            z: Vec::with_capacity(c),
+            len: Vec::with_capacity(c),
+            dx: Vec::with_capacity(c),
+            dy: Vec::with_capacity(c),
+            dz: Vec::with_capacity(c),
+            d2: Vec::with_capacity(c),
+            extra_a: Vec::with_capacity(c),
+            extra_b: Vec::with_capacity(c),
+            other: Vec::with_capacity(c),
+            others: Vec::with_capacity(c),
+            n_other: 0,
+            n: 0,
+        }
+    }
+
     /// Fold the runs `p → p + s k` of the lanes `out` (pairs `rel`), as [`run_effect`] folds
     /// them, keeping the pieces after the first where `first[i]` says the main batch has it:
     /// the pieces are bit-identical to those [`Domain::fold_run`] visits.
@@ -446,6 +472,73 @@ impl Pieces {
     }
 }
 
+/// The run `(k, s)` as [`Scratch::classify_periodic`] tests it against every lane: the half
+/// side, `s`, `k`, `s k` and `1/|k_j|` per axis, in `f64` or splatted into vectors.
+#[derive(Clone, Copy)]
+struct ClassifyRun<T> {
+    h: T,
+    s: T,
+    k: [f64; 3],
+    kv: [T; 3],
+    ks: [T; 3],
+    inv: [T; 3],
+}
+
+impl ClassifyRun<f64> {
+    fn new(h: f64, k: &Vector3<f64>, s: f64) -> ClassifyRun<f64> {
+        let k = [k.x, k.y, k.z];
+        ClassifyRun {
+            h,
+            s,
+            k,
+            kv: k,
+            ks: k.map(|kj| kj * s),
+            // One reciprocal per axis for the whole run: the exit times are then
+            // multiplications, the very ones `Domain::fold_run` makes, so both agree bitwise.
+            inv: k.map(|kj| 1.0 / kj.abs()),
+        }
+    }
+
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+    fn splat<T: Real>(&self) -> ClassifyRun<T> {
+        ClassifyRun {
+            h: T::splat(self.h),
+            s: T::splat(self.s),
+            k: self.k,
+            kv: self.kv.map(T::splat),
+            ks: self.ks.map(T::splat),
+            inv: self.inv.map(T::splat),
+        }
+    }
+}
+
+impl<T: Real> ClassifyRun<T> {
+    /// One lane (or vector of lanes) with pair `p`: whether the run's end stays in the cube
+    /// (`run_effect`'s test, `|p + s k|∞ ≤ L/2`); the length of its first piece (the straight
+    /// run when it stays, else the part up to the first face, the first piece
+    /// [`Domain::fold_run`] visits; 0 when there is none); that piece's closest approach²
+    /// ([`segment_min_dist_sq`]'s arithmetic; `∞` when there is none); and whether it has one
+    /// (`fold_run` skips a zero-length first piece: a start on a face, pointing out).
+    #[inline(always)]
+    fn lane(&self, p: [T; 3]) -> (T::Mask, T, T, T::Mask) {
+        let (h, s, k) = (self.h, self.s, self.kv);
+        let inside = (p[0] + self.ks[0]).abs().le(h)
+            & (p[1] + self.ks[1]).abs().le(h)
+            & (p[2] + self.ks[2]).abs().le(h);
+        let exit = |j: usize| exit_time_of(p[j], self.k[j], h, self.inv[j]);
+        let t1 = exit(0).min(exit(1)).min(exit(2));
+        let has = inside | t1.gt(T::splat(0.0));
+        let l1 = T::select(inside, s, t1.min(s));
+        let l1 = T::select(has, l1, T::splat(0.0));
+        let t = (-(p[0] * k[0] + p[1] * k[1] + p[2] * k[2]))
+            .min(l1)
+            .max(T::splat(0.0));
+        let (qx, qy, qz) = (p[0] + k[0] * t, p[1] + k[1] * t, p[2] + k[2] * t);
+        let m = qx * qx + qy * qy + qz * qz;
+        (inside, l1, T::select(has, m, T::splat(f64::INFINITY)), has)
+    }
+}
+
 impl Scratch {
     fn new(nt: usize) -> Scratch {
         Scratch {
@@ -457,7 +550,7 @@ impl Scratch {
             first: vec![0; nt],
             leave: vec![0; nt],
             out: vec![0; nt],
-            pieces: Pieces::default(),
+            pieces: Pieces::with_capacity(nt),
             excluded: Vec::new(),
         }
     }
@@ -483,25 +576,34 @@ impl Scratch {
         let [px, py, pz] = rel_prefix(rel, nt);
         let (d2, len1) = (&mut self.d2[..nt], &mut self.len1[..nt]);
         let (first, leave) = (&mut self.first[..nt], &mut self.leave[..nt]);
-        let h = geo.half;
-        let (kx, ky, kz) = (k.x, k.y, k.z);
-        // One reciprocal per axis for the whole run: the exit times are then multiplications.
-        let (ix, iy, iz) = (1.0 / kx.abs(), 1.0 / ky.abs(), 1.0 / kz.abs());
-        for i in 0..nt {
-            let (x, y, z) = (px[i], py[i], pz[i]);
-            // `run_effect`'s test, `|p + s k|∞ ≤ L/2`, decides straight or folded.
-            let inside = geo.inside(&Vector3::new(x + kx * s, y + ky * s, z + kz * s));
-            let t1 = exit_time(x, kx, h, ix)
-                .min(exit_time(y, ky, h, iy))
-                .min(exit_time(z, kz, h, iz));
-            // `fold_run` skips a zero-length first piece (a start on a face, pointing out).
-            let has_first = inside | (t1 > 0.0);
-            let l1 = if inside { s } else { t1.min(s) };
-            let l1 = if has_first { l1 } else { 0.0 };
+        let c = ClassifyRun::new(geo.half, k, s);
+        // Whole blocks of eight lanes in 512-bit vectors where the CPU has them, the rest
+        // lane by lane (the same function, so the same results).
+        #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+        let done = {
+            use crate::simd::F64x8;
+            let cv = c.splat::<F64x8>();
+            let blocks = nt / 8;
+            for b in 0..blocks {
+                let r = 8 * b..8 * b + 8;
+                let ld = |v: &[f64]| F64x8::load(v[r.clone()].try_into().unwrap());
+                let (inside, l1, m, has) = cv.lane([ld(px), ld(py), ld(pz)]);
+                l1.store((&mut len1[r.clone()]).try_into().unwrap());
+                m.store((&mut d2[r.clone()]).try_into().unwrap());
+                for l in 0..8 {
+                    first[8 * b + l] = (has >> l) & 1;
+                    leave[8 * b + l] = (!inside >> l) & 1;
+                }
+            }
+            8 * blocks
+        };
+        #[cfg(not(all(target_arch = "x86_64", target_feature = "avx512f")))]
+        let done = 0;
+        for i in done..nt {
+            let (inside, l1, m, has) = c.lane([px[i], py[i], pz[i]]);
             len1[i] = l1;
-            let a = segment_min_dist_sq(&Vector3::new(x, y, z), k, l1);
-            d2[i] = if has_first { a } else { f64::INFINITY };
-            first[i] = u8::from(has_first);
+            d2[i] = m;
+            first[i] = u8::from(has);
             leave[i] = u8::from(!inside);
         }
         compact(leave, &mut self.out[..nt])
