@@ -180,8 +180,12 @@ struct KernelBlock {
 /// stay in L2 as an engine thread's do).
 const RUNS: usize = 128;
 const TRACERS: usize = 256;
-/// Passes over its block per thread and iteration of the 2-thread bench.
-const REPS: usize = 8;
+/// Passes over its block per thread and iteration of the 2-thread bench: 128, so that one
+/// iteration is about 40 ms of work, as an engine thread spends its realization's time on one
+/// thread. With 8 (2.6 ms) the fork and join of each iteration cost 5–20% on this VM (waking a
+/// parked worker's vCPU is slow): the figure read 1.5–2.1e8/s where two free-running threads
+/// made 2.2e8/s.
+const REPS: usize = 128;
 
 impl KernelBlock {
     fn new(side: f64, s: f64, seed: u64) -> KernelBlock {
@@ -231,6 +235,8 @@ fn periodic_kernel(c: &mut Criterion) {
         .build()
         .unwrap();
     let mut g = c.benchmark_group("periodic_kernel");
+    // 20 samples: a 2-thread iteration is about 40 ms.
+    g.sample_size(20);
     for lambda in [5.0, 20.0] {
         let ratio = lambda / 100.0;
         let mut one = KernelBlock::new(100.0, lambda, 1);
@@ -243,7 +249,7 @@ fn periodic_kernel(c: &mut Criterion) {
             KernelBlock::new(100.0, lambda, 3),
         );
         // Each thread repeats its block, as an engine thread runs event after event on its
-        // realization's pairs, so that the fork and join cost nothing in comparison.
+        // realization's pairs, so that the fork and join cost nothing in comparison (`REPS`).
         let reps = |blk: &mut KernelBlock| (0..REPS).map(|_| blk.run()).sum::<f64>();
         g.throughput(Throughput::Elements((2 * REPS * RUNS * TRACERS) as u64));
         g.bench_function(format!("two_threads_λL={ratio}"), |b| {
