@@ -65,8 +65,10 @@
 //! (`run_effects`, then one pass that applies the result and stores the next run's pairs).
 //! - **Periodic.** A branch-free pass finds each lane's *first piece*: the whole run when its
 //!   end stays in the cube, else its part up to the first face (the exit times are
-//!   [`exit_time`]'s multiplications by `1/|k_j|`, computed once per run), and compacts the
-//!   lanes that leave. One [`run_displacement_batch_lengths`] call evaluates every lane's first
+//!   [`exit_time`](crate::domain::exit_time)'s multiplications by `1/|k_j|`, computed once
+//!   per run), and compacts the lanes that leave. With AVX-512 the pass runs in blocks of
+//!   eight lanes (`ClassifyRun::lane` over the crate's `Real` trait, one formula for vectors
+//!   and the scalar tail). One [`run_displacement_batch_lengths`] call evaluates every lane's first
 //!   piece. A second branch-free pass folds the runs that cross one face once
 //!   ([`Domain::fold_one_crossing_raw`]; their second piece), the rare others are folded by
 //!   [`Domain::fold_run`] (their pieces after the first), and one more batch call evaluates
