@@ -191,8 +191,8 @@ fn lane_of<T: Real>(px: T, py: T, pz: T, kx: T, ky: T, kz: T, s: T) -> (T, T, T,
 }
 
 /// One block of [`LANES`] lanes of the closed form into `dx, dy, dz`; returns each lane's `ok`.
-/// With AVX-512, in one 512-bit register per quantity ([`F64x8`]).
-#[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+/// With AVX-512, in one 512-bit register per quantity ([`F64x8`]); without, lane by lane in
+/// `f64` (the compiler vectorizes the loop). The same results either way.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn block(
@@ -205,43 +205,34 @@ fn block(
     dy: &mut [f64; LANES],
     dz: &mut [f64; LANES],
 ) -> [bool; LANES] {
-    let (x, y, z, good) = lane_of(
-        F64x8::load(px),
-        F64x8::load(py),
-        F64x8::load(pz),
-        F64x8::splat(kx),
-        F64x8::splat(ky),
-        F64x8::splat(kz),
-        F64x8::load(s),
-    );
-    x.store(dx);
-    y.store(dy);
-    z.store(dz);
-    std::array::from_fn(|l| good & (1 << l) != 0)
-}
-
-/// One block of [`LANES`] lanes of the closed form into `dx, dy, dz`; returns each lane's `ok`.
-/// Without AVX-512, lane by lane in `f64` (the compiler vectorizes the loop).
-#[cfg(not(all(target_arch = "x86_64", target_feature = "avx512f")))]
-#[inline(always)]
-#[allow(clippy::too_many_arguments)]
-fn block(
-    px: &[f64; LANES],
-    py: &[f64; LANES],
-    pz: &[f64; LANES],
-    (kx, ky, kz): (f64, f64, f64),
-    s: &[f64; LANES],
-    dx: &mut [f64; LANES],
-    dy: &mut [f64; LANES],
-    dz: &mut [f64; LANES],
-) -> [bool; LANES] {
-    let mut ok = [false; LANES];
-    for l in 0..LANES {
-        let (x, y, z, good) = lane(px[l], py[l], pz[l], kx, ky, kz, s[l]);
-        dx[l] = x;
-        dy[l] = y;
-        dz[l] = z;
-        ok[l] = good;
+    let ok: [bool; LANES];
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx512f"))]
+    {
+        let (x, y, z, good) = lane_of(
+            F64x8::load(px),
+            F64x8::load(py),
+            F64x8::load(pz),
+            F64x8::splat(kx),
+            F64x8::splat(ky),
+            F64x8::splat(kz),
+            F64x8::load(s),
+        );
+        x.store(dx);
+        y.store(dy);
+        z.store(dz);
+        ok = std::array::from_fn(|l| good & (1 << l) != 0);
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx512f")))]
+    {
+        let mut lanes = [false; LANES];
+        for l in 0..LANES {
+            let (x, y, z, good) = lane(px[l], py[l], pz[l], kx, ky, kz, s[l]);
+            dx[l] = x;
+            dy[l] = y;
+            dz[l] = z;
+            lanes[l] = good;
+        }
+        ok = lanes;
     }
     ok
 }
