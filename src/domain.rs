@@ -165,9 +165,24 @@ fn clamp_box(p: &Vector3<f64>, h: f64) -> Vector3<f64> {
 /// `len ≤ 0` (or NaN) gives `|start|²`.
 #[inline]
 pub fn segment_min_dist_sq(start: &Vector3<f64>, k: &Vector3<f64>, len: f64) -> f64 {
+    segment_min_dist_sq_of([start.x, start.y, start.z], [k.x, k.y, k.z], len)
+}
+
+/// [`segment_min_dist_sq`] for `f64` or a vector of segments (the engine's classification
+/// pass), one formula for both: the arithmetic of `start.dot(k)` and `norm_squared`, in their
+/// order.
+#[inline(always)]
+pub(crate) fn segment_min_dist_sq_of<T: Real>(start: [T; 3], k: [T; 3], len: T) -> T {
     // `max(0).min(len)` rather than `clamp`: never panics, NaN falls back to t = 0.
-    let t = (-start.dot(k)).min(len).max(0.0);
-    (start + k * t).norm_squared()
+    let t = (-(start[0] * k[0] + start[1] * k[1] + start[2] * k[2]))
+        .min(len)
+        .max(T::splat(0.0));
+    let q = [
+        start[0] + k[0] * t,
+        start[1] + k[1] * t,
+        start[2] + k[2] * t,
+    ];
+    q[0] * q[0] + q[1] * q[1] + q[2] * q[2]
 }
 
 impl Domain {

@@ -41,9 +41,11 @@ pub(crate) trait Real:
     fn ne(self, o: Self) -> Self::Mask;
     /// `a` where `m`, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
-    /// The larger of the two. `f64` follows [`f64::max`]; a vector lane with a NaN may
-    /// return either operand, which the closed form's acceptance test tolerates (a NaN input
-    /// makes `r_min` NaN and fails the lane whatever this returns).
+    /// The larger of the two. `f64` follows [`f64::max`] (a NaN operand gives the other); a
+    /// vector lane gives `o` when either is NaN (`maxpd`). They agree whenever `o` is not NaN,
+    /// as in `segment_min_dist_sq_of` (`o = 0`); where `o` may be NaN (the kernel's scale
+    /// window, `o = s²`), a NaN input also makes `r_min` NaN and fails the lane whatever this
+    /// returns.
     fn max(self, o: Self) -> Self;
 }
 

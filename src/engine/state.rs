@@ -90,7 +90,7 @@ use rand_distr::StandardNormal;
 
 use super::msd::{Counters, RealizationSums};
 use super::queue::EventQueue;
-use crate::domain::{exit_time_of, segment_min_dist_sq, Boundary, Domain};
+use crate::domain::{exit_time_of, segment_min_dist_sq, segment_min_dist_sq_of, Boundary, Domain};
 use crate::kernel::far_field::{run_displacement_batch, run_displacement_batch_lengths};
 use crate::rng::{stream, Purpose, Stream};
 use crate::run::run_effect;
@@ -290,12 +290,11 @@ struct Pieces {
 }
 
 impl Pieces {
-    /// Buffers for `nt` lanes, allocated up front: a pass then never reallocates (at `λ ≲ L`,
-    /// no more than every lane plus a block of padding is ever folded), and the buffers are
-    /// allocated together by the thread that makes the pass. Grown on demand during the first
-    /// passes, on whichever thread ran them, the buffers of two threads' passes ended up
-    /// interleaved on the heap, and the cache lines they shared cut the 2-thread throughput by
-    /// a fifth at λ/L = 0.2.
+    /// Buffers for `nt` lanes, allocated up front: a pass then does not reallocate (at `λ ≲ L`
+    /// no more than every lane plus a block of padding is folded), and each pass's buffers are
+    /// allocated together, by the thread that makes the pass, rather than grown during its
+    /// first passes, where two threads' buffers could interleave on the heap and share cache
+    /// lines.
     fn with_capacity(nt: usize) -> Pieces {
         let c = nt + 16;
         Pieces {
@@ -519,11 +518,11 @@ impl<T: Real> ClassifyRun<T> {
     /// (`run_effect`'s test, `|p + s k|∞ ≤ L/2`); the length of its first piece (the straight
     /// run when it stays, else the part up to the first face, the first piece
     /// [`Domain::fold_run`] visits; 0 when there is none); that piece's closest approach²
-    /// ([`segment_min_dist_sq`]'s arithmetic; `∞` when there is none); and whether it has one
+    /// ([`segment_min_dist_sq`]; `∞` when there is none); and whether it has one
     /// (`fold_run` skips a zero-length first piece: a start on a face, pointing out).
     #[inline(always)]
     fn lane(&self, p: [T; 3]) -> (T::Mask, T, T, T::Mask) {
-        let (h, s, k) = (self.h, self.s, self.kv);
+        let (h, s) = (self.h, self.s);
         let inside = (p[0] + self.ks[0]).abs().le(h)
             & (p[1] + self.ks[1]).abs().le(h)
             & (p[2] + self.ks[2]).abs().le(h);
@@ -532,11 +531,7 @@ impl<T: Real> ClassifyRun<T> {
         let has = inside | t1.gt(T::splat(0.0));
         let l1 = T::select(inside, s, t1.min(s));
         let l1 = T::select(has, l1, T::splat(0.0));
-        let t = (-(p[0] * k[0] + p[1] * k[1] + p[2] * k[2]))
-            .min(l1)
-            .max(T::splat(0.0));
-        let (qx, qy, qz) = (p[0] + k[0] * t, p[1] + k[1] * t, p[2] + k[2] * t);
-        let m = qx * qx + qy * qy + qz * qz;
+        let m = segment_min_dist_sq_of(p, self.kv, l1);
         (inside, l1, T::select(has, m, T::splat(f64::INFINITY)), has)
     }
 }
