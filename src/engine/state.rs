@@ -267,7 +267,6 @@ fn rel_at(rel: Rel, i: usize) -> Vector3<f64> {
 /// (several crossings, edges, corners) has its pieces from [`Domain::fold_run`] after the first
 /// (all of them when the main batch does not evaluate its first piece) appended after `n`, at
 /// `extra_a[f]..extra_b[f]`.
-#[derive(Default)]
 struct Pieces {
     x: Vec<f64>,
     y: Vec<f64>,
@@ -285,8 +284,6 @@ struct Pieces {
     /// The folded lanes `f` that are not one-crossing runs, ascending (the first `n_other`).
     others: Vec<u32>,
     n_other: usize,
-    /// Folded lanes in this pass.
-    n: usize,
 }
 
 impl Pieces {
@@ -311,7 +308,6 @@ impl Pieces {
             other: Vec::with_capacity(c),
             others: Vec::with_capacity(c),
             n_other: 0,
-            n: 0,
         }
     }
 
@@ -329,7 +325,6 @@ impl Pieces {
         s: f64,
     ) {
         let n = out.len();
-        self.n = n;
         for v in [&mut self.x, &mut self.y, &mut self.z, &mut self.len] {
             v.clear();
             v.resize(n, 0.0);
@@ -408,17 +403,13 @@ impl Pieces {
         }
     }
 
-    /// Minimum of the closest approaches² of folded lane `f`'s pieces after the first, given
-    /// the first's `d1` (`∞` when the fold has them all), as [`run_effect`] takes it.
+    /// Minimum of the closest approaches² of the appended pieces of folded lane `f` (one of
+    /// `others`; the one-crossing lanes are decided in `run_effects`' branch-free pass), given
+    /// the first piece's `d1` (`∞` when the fold has them all), as [`run_effect`] takes it.
     #[inline]
     fn lane_min(&self, f: usize, d1: f64) -> f64 {
-        let a = self.extra_a[f];
-        if a == u32::MAX {
-            d1.min(self.d2[f])
-        } else {
-            let b = self.extra_b[f] as usize;
-            self.d2[a as usize..b].iter().fold(d1, |m, &d| m.min(d))
-        }
+        let (a, b) = (self.extra_a[f] as usize, self.extra_b[f] as usize);
+        self.d2[a..b].iter().fold(d1, |m, &d| m.min(d))
     }
 
     /// Every piece's closed form, in one batch call.
@@ -450,24 +441,20 @@ impl Pieces {
         );
     }
 
-    /// Sum of the displacements of folded lane `f`'s pieces, in order (as [`run_effect`] sums
-    /// them), starting with the first piece's `d1` when the main batch has it (`has_d1`).
+    /// Sum of the displacements of the appended pieces of folded lane `f` (one of `others`),
+    /// in order (as [`run_effect`] sums them), starting with the first piece's `d1` when the
+    /// main batch has it (`has_d1`).
     // Inlined, with `d1` by value: passed through memory, its three scalar stores would be
     // read back by one vector load, a store-forwarding stall that cost 10% of an event.
     #[inline(always)]
     fn lane_sum(&self, f: usize, d1: Vector3<f64>, has_d1: bool) -> Vector3<f64> {
         let at = |i: usize| Vector3::new(self.dx[i], self.dy[i], self.dz[i]);
-        let a = self.extra_a[f];
         let mut d = Vector3::zeros();
         if has_d1 {
             d += d1;
         }
-        if a == u32::MAX {
-            d += at(f);
-        } else {
-            for i in a as usize..self.extra_b[f] as usize {
-                d += at(i);
-            }
+        for i in self.extra_a[f] as usize..self.extra_b[f] as usize {
+            d += at(i);
         }
         d
     }
