@@ -1,44 +1,114 @@
 //! Interruption by SIGINT or SIGTERM (Ctrl-C, a batch scheduler at its time limit).
 //!
 //! [`install`] (called by the binary) makes the first signal set a process-wide flag and a
-//! second one end the process at once with [`EXIT_INTERRUPTED`]. The engine checks
+//! later one end the process at once with [`EXIT_INTERRUPTED`]. A signal within
+//! [`DUPLICATE_WINDOW`] of the first is the same request again, not a second one: a batch
+//! scheduler signals every process of a job, and the job's script passes its own signal on, so
+//! stir gets two within milliseconds and must still write its partial set. The engine checks
 //! [`requested`] before each realization and between events: realizations in flight are
 //! abandoned (their work is redone on `--resume`), none is started, and the run returns what
 //! is done, which the binary writes as a partial set before exiting with
 //! [`EXIT_INTERRUPTED`]. The journal stays valid either way: records are appended whole or
 //! dropped on reading (`crate::ops::journal`).
 
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
 
 /// Exit code of an interrupted run (the journal is valid; `--resume` continues it). 1 and 2 are
 /// run-time failures and bad input.
 pub const EXIT_INTERRUPTED: u8 = 3;
 
-static REQUESTED: AtomicBool = AtomicBool::new(false);
+/// A signal this soon after the first repeats it (see the module docs); a later one ends the
+/// process at once.
+pub const DUPLICATE_WINDOW: Duration = Duration::from_secs(1);
+
+/// The process's interruption state.
+static STATE: State = State::new();
+/// The reference of [`State::first`], set by [`install`] before any handler runs.
+static EPOCH: OnceLock<Instant> = OnceLock::new();
+
+/// Whether an interruption was requested, and when the first signal came.
+struct State {
+    requested: AtomicBool,
+    /// Nanoseconds after [`EPOCH`] plus one (0: no signal yet).
+    first: AtomicU64,
+}
+
+impl State {
+    const fn new() -> State {
+        State {
+            requested: AtomicBool::new(false),
+            first: AtomicU64::new(0),
+        }
+    }
+}
+
+/// What the handler does with a signal that comes `now_ns` after [`EPOCH`] (plus one): the
+/// first sets the flag; one within [`DUPLICATE_WINDOW`] of it is ignored; a later one asks for
+/// the exit (returns `true`).
+fn on_signal(state: &State, now_ns: u64) -> bool {
+    match state
+        .first
+        .compare_exchange(0, now_ns, Ordering::SeqCst, Ordering::SeqCst)
+    {
+        Ok(_) => {
+            state.requested.store(true, Ordering::SeqCst);
+            false
+        }
+        Err(first) => {
+            let window = u64::try_from(DUPLICATE_WINDOW.as_nanos()).unwrap_or(u64::MAX);
+            now_ns.saturating_sub(first) >= window
+        }
+    }
+}
 
 /// Whether an interruption was requested (one relaxed load: cheap enough for the event loop).
 #[inline]
 pub fn requested() -> bool {
-    REQUESTED.load(Ordering::Relaxed)
+    STATE.requested.load(Ordering::Relaxed)
 }
 
-/// Route SIGINT and SIGTERM to the flag (the first) and to an immediate exit with
-/// [`EXIT_INTERRUPTED`] (the second). Unix only; elsewhere a no-op.
+/// Route SIGINT and SIGTERM to the flag (the first), to nothing (a repeat within
+/// [`DUPLICATE_WINDOW`]) and to an immediate exit with [`EXIT_INTERRUPTED`] (a later one).
+/// Unix only; elsewhere a no-op.
 pub fn install() -> std::io::Result<()> {
+    let epoch = *EPOCH.get_or_init(Instant::now);
     #[cfg(unix)]
     {
         use signal_hook::consts::{SIGINT, SIGTERM};
         for sig in [SIGINT, SIGTERM] {
-            // SAFETY: the handler only swaps an atomic and calls `_exit` (through
-            // `low_level::exit`), both async-signal-safe.
+            // SAFETY: the handler reads the monotonic clock (`clock_gettime`), does atomic
+            // operations and may call `_exit` (through `low_level::exit`): all async-signal-safe.
             unsafe {
-                signal_hook::low_level::register(sig, || {
-                    if REQUESTED.swap(true, Ordering::SeqCst) {
+                signal_hook::low_level::register(sig, move || {
+                    let ns = u64::try_from(epoch.elapsed().as_nanos()).unwrap_or(u64::MAX - 1);
+                    if on_signal(&STATE, ns.saturating_add(1)) {
                         signal_hook::low_level::exit(i32::from(EXIT_INTERRUPTED));
                     }
                 })?;
             }
         }
     }
+    #[cfg(not(unix))]
+    let _ = epoch;
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_repeat_within_the_window_is_ignored_and_a_later_signal_exits() {
+        // A state of its own: the process's flag stays down for the other tests.
+        let s = State::new();
+        let w = u64::try_from(DUPLICATE_WINDOW.as_nanos()).unwrap();
+        assert!(!on_signal(&s, 5), "the first signal sets the flag");
+        assert!(s.requested.load(Ordering::SeqCst));
+        assert!(!on_signal(&s, 6), "a repeat a nanosecond later");
+        assert!(!on_signal(&s, 5 + w - 1), "a repeat just inside the window");
+        assert!(on_signal(&s, 5 + w), "a signal once the window has passed");
+        assert!(!requested());
+    }
 }

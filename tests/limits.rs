@@ -268,7 +268,10 @@ fn work_beyond_the_limits_is_refused_before_anything_is_written() {
 fn wait_for_lock(path: &Path, pid: u32, limit: Duration) -> bool {
     let start = Instant::now();
     while start.elapsed() < limit {
-        if std::fs::read_to_string(path).is_ok_and(|t| t.trim() == pid.to_string()) {
+        let holder = std::fs::read_to_string(path)
+            .ok()
+            .and_then(|t| stir::output::lock::Holder::parse(&t));
+        if holder.is_some_and(|h| h.pid == pid) {
             return true;
         }
         std::thread::sleep(Duration::from_millis(20));
@@ -333,7 +336,7 @@ fn concurrent_interrupted_and_following_runs_into_one_folder() {
     assert_refused(
         &second,
         1,
-        &[&format!("locked by another stir run (pid {pid})")],
+        &[&format!("locked by another stir run (pid {pid}, since ")],
         Duration::from_secs(5),
         "second run",
     );

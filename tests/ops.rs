@@ -198,9 +198,10 @@ fn sigint_after_a_third_then_resume_is_identical() {
     assert_identical(&dir, "after SIGINT and --resume");
 }
 
-/// Two signals back to back (the second ends the run at once unless the first has already
-/// finished it; which one wins is timing): exit code 3, and the journal stays valid: `--resume`
-/// gives the uninterrupted run's outputs.
+/// Two signals back to back (as when a scheduler signals a whole job and the job's script
+/// passes its own on): the second, within a second of the first, is the same request, so the
+/// run still ends with exit code 3, its partial set and no lock or staging folder; the journal
+/// is valid and `--resume` gives the uninterrupted run's outputs.
 #[test]
 fn two_signals_end_the_run_with_exit_code_3_and_a_valid_journal() {
     let tmp = tempfile::tempdir().unwrap();
@@ -213,6 +214,11 @@ fn two_signals_end_the_run_with_exit_code_3_and_a_valid_journal() {
     assert_eq!(out.status.code(), Some(3), "{}", text(&out.stderr));
     let (done, dropped) = journaled(&dir);
     assert!(done >= 4 && dropped.is_none(), "{done} {dropped:?}");
+    assert_eq!(cell(&dir, "status"), "partial", "{}", text(&out.stderr));
+    for e in std::fs::read_dir(&dir).unwrap().flatten() {
+        let n = e.file_name().to_string_lossy().into_owned();
+        assert!(!n.starts_with('.'), "{n} left after two signals");
+    }
     let r = resume(&dir, &[]);
     assert!(r.status.success(), "{}", text(&r.stderr));
     assert_identical(&dir, "after two signals and --resume");
@@ -346,8 +352,8 @@ fn array_task(outdir: &Path, task: u32, restarts: u32, bin: &Path) -> Child {
         .unwrap()
 }
 
-/// Four shards through the SLURM array script (task 2 is sent SIGTERM, requeues itself
-/// through `scontrol`, and its requeued run resumes), then `stir merge` through the merge
+/// Four shards through the SLURM array script (task 2 is sent the time-limit signal SIGUSR1,
+/// requeues itself through `scontrol`, and its requeued run resumes), then `stir merge` through the merge
 /// script: the uninterrupted run's outputs. Merging three of the four names the missing one;
 /// a shard given twice, or one that is not finished, is refused too (exit code 2).
 #[test]
@@ -371,14 +377,17 @@ fn four_shards_through_the_slurm_script_merge_into_the_whole_run() {
         let o = array_task(&out, task, 0, &bin).wait_with_output().unwrap();
         assert!(o.status.success(), "task {task}: {}", text(&o.stderr));
     }
-    // Task 2, stopped by the scheduler's SIGTERM after two records.
+    // Task 2, stopped by the time-limit signal (SIGUSR1, 5 minutes before) after two records.
     let mut t2 = array_task(&out, 2, 0, &bin);
     wait_for_records(&shard(2), 2, &mut t2);
-    signal(&t2, "-TERM");
+    signal(&t2, "-USR1");
     let o = t2.wait_with_output().unwrap();
     let err = text(&o.stderr);
     assert_eq!(o.status.code(), Some(3), "{err}");
-    assert!(err.contains("shard 2/4 interrupted; requeueing"), "{err}");
+    assert!(
+        err.contains("shard 2/4 stopped before the time limit; requeueing"),
+        "{err}"
+    );
     assert_eq!(std::fs::read_to_string(&log).unwrap(), "requeue 99_2\n");
     assert_eq!(cell(&shard(2), "status"), "partial");
     assert_eq!(cell(&shard(2), "shard"), "2/4");

@@ -6,13 +6,19 @@
 # Task I (of the N in the array) runs `stir run SCENE --shard I/N --resume` into
 # OUTDIR/shard-I-of-N. Every completed realization is journaled there, so a task that is
 # requeued (node failure, preemption, or its own requeue at the time limit, below) continues
-# where it stopped instead of starting over. When all tasks are done, stir-merge.sbatch
+# where it stopped instead of starting over. When all tasks have ended, stir-merge.sbatch
 # combines the shards into OUTDIR/merged, bitwise identical to the run in one piece.
 #
-# At 5 minutes before the time limit SLURM sends SIGTERM to this script (--signal=B:TERM@300);
-# it is passed on to stir once, which abandons the realizations in flight, writes partial
-# outputs and exits with code 3; the task then requeues itself (at most STIR_MAX_REQUEUE
-# times, default 20). Any other exit code ends the task with that code.
+# Signals:
+# - USR1, 5 minutes before the time limit (--signal=B:USR1@300, to this script only): passed
+#   on to stir as TERM; stir abandons the realizations in flight, writes partial outputs and
+#   exits with code 3, and the task requeues itself (at most STIR_MAX_REQUEUE times, default
+#   20). SLURM starts a requeued task again after its requeue delay (about 2 minutes).
+# - TERM or INT (`scancel`, preemption, SLURM ending the job): passed on to stir likewise, and
+#   the task ends with stir's code, without requeueing, so `scancel` cancels. SLURM may signal
+#   stir directly too; stir takes a repeat of its signal within a second as the same request,
+#   and the script passes on one signal only, so stir still writes its partial set.
+# Any other exit code of stir ends the task with that code.
 #
 # Environment: STIR (the binary, default `stir` on PATH), STIR_MAX_REQUEUE.
 #SBATCH --job-name=stir-shard
@@ -20,7 +26,7 @@
 #SBATCH --time=04:00:00
 #SBATCH --requeue
 #SBATCH --open-mode=append
-#SBATCH --signal=B:TERM@300
+#SBATCH --signal=B:USR1@300
 #SBATCH --output=stir-shard-%A_%a.log
 
 set -u
@@ -41,28 +47,50 @@ fi
 i=$((SLURM_ARRAY_TASK_ID - first + 1))
 dir="$outdir/shard-$i-of-$n"
 mkdir -p "$outdir"
-echo "stir-array: task ${SLURM_ARRAY_JOB_ID:-?}_$SLURM_ARRAY_TASK_ID: shard $i/$n into $dir (restart ${SLURM_RESTART_COUNT:-0})" >&2
+task="${SLURM_ARRAY_JOB_ID:-$SLURM_JOB_ID}_$SLURM_ARRAY_TASK_ID"
+echo "stir-array: task $task: shard $i/$n into $dir on ${HOSTNAME:-?} (restart ${SLURM_RESTART_COUNT:-0})" >&2
 
 "${STIR:-stir}" run "$scene" --shard "$i/$n" --resume --out "$dir" \
     --threads "${SLURM_CPUS_PER_TASK:-0}" &
 pid=$!
-signalled=0
-# Pass the first SIGTERM/SIGINT on once; a second one to stir would end it at once.
-trap 'if [ $signalled -eq 0 ]; then signalled=1; kill -TERM $pid 2>/dev/null; fi' TERM INT
+# Why stir was stopped: "timelimit" (USR1) requeues; "cancel" (TERM, INT) does not, and wins.
+reason=
+forwarded=0
+stop() {
+    if [ "$1" = cancel ] || [ -z "$reason" ]; then
+        reason=$1
+    fi
+    # One signal only: a later second one would end stir at once, without its partial set.
+    if [ $forwarded -eq 0 ]; then
+        forwarded=1
+        kill -TERM "$pid" 2>/dev/null
+    fi
+}
+trap 'stop timelimit' USR1
+trap 'stop cancel' TERM INT
 rc=0
 while :; do
-    wait $pid
+    wait "$pid"
     rc=$?
     # `wait` also returns when a trapped signal arrives; stir may still be writing.
-    kill -0 $pid 2>/dev/null || break
+    kill -0 "$pid" 2>/dev/null || break
 done
+# A signal that came as stir ended returned from `wait` with 128 + its number: ask again
+# (bash keeps the status of an ended child).
+if [ $rc -gt 128 ]; then
+    wait "$pid" 2>/dev/null
+    r=$?
+    [ $r -ne 127 ] && rc=$r
+fi
 if [ $rc -eq 3 ]; then
     restarts=${SLURM_RESTART_COUNT:-0}
-    if [ "$restarts" -lt "${STIR_MAX_REQUEUE:-20}" ]; then
-        echo "stir-array: shard $i/$n interrupted; requeueing (restart $((restarts + 1)))" >&2
-        scontrol requeue "${SLURM_ARRAY_JOB_ID:-$SLURM_JOB_ID}_$SLURM_ARRAY_TASK_ID"
+    if [ "$reason" != timelimit ]; then
+        echo "stir-array: shard $i/$n interrupted (${reason:-stir was signalled}); not requeued: resubmit the task to continue" >&2
+    elif [ "$restarts" -lt "${STIR_MAX_REQUEUE:-20}" ]; then
+        echo "stir-array: shard $i/$n stopped before the time limit; requeueing (restart $((restarts + 1)))" >&2
+        scontrol requeue "$task"
     else
-        echo "stir-array: shard $i/$n interrupted $restarts times; giving up (resubmit to continue)" >&2
+        echo "stir-array: shard $i/$n stopped at the time limit $restarts times; giving up (resubmit to continue)" >&2
     fi
 fi
 exit $rc

@@ -29,6 +29,10 @@ pub struct CostArgs {
     /// Output directory for cost.csv and cost.svg (default: out/<scene name>-cost).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Write into the output folder even when it holds files that no stir run wrote there
+    /// (outputs replace files of the same name; nothing else is touched).
+    #[arg(long)]
+    overwrite: bool,
     /// Worker threads for every run (default 1, so that wall times compare methods, not
     /// thread counts; 0 = all cores).
     #[arg(long, default_value_t = 1, value_parser = parse_count, allow_hyphen_values = true)]
@@ -98,7 +102,7 @@ pub fn cmd_cost(a: CostArgs) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-cost", scene.name)));
-    let mut out = OutputSet::open(&out_dir)?;
+    let mut out = OutputSet::open_with(&out_dir, a.overwrite)?;
     let stdout = std::io::stdout();
     let mut rows: Vec<CostRow> = Vec::new();
     let say = |r: &CostRow| -> std::io::Result<()> {

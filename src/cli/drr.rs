@@ -46,6 +46,10 @@ pub struct DrrArgs {
     /// --resume, --shard and `stir merge`).
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Write into the output folder even when it holds files that no stir run wrote there
+    /// (outputs replace files of the same name; nothing else is touched).
+    #[arg(long, requires = "out")]
+    overwrite: bool,
     /// Continue the estimate journaled in --out (a journal of another estimate is refused).
     #[arg(long, requires = "out")]
     resume: bool,
@@ -83,6 +87,10 @@ pub struct ScanArgs {
     /// Output directory for scan.csv and scan.svg.
     #[arg(long, default_value = "out/scan")]
     out: PathBuf,
+    /// Write into the output folder even when it holds files that no stir run wrote there
+    /// (outputs replace files of the same name; nothing else is touched).
+    #[arg(long)]
+    overwrite: bool,
     /// No progress report and no work estimate on standard error.
     #[arg(long)]
     quiet: bool,
@@ -121,7 +129,7 @@ pub fn cmd_drr(a: DrrArgs) -> Result<()> {
     if let Some(dir) = a.out.clone() {
         return drr_journaled(&a, &scene, &cfg, &estimate, &dir);
     }
-    super::announce(&estimate, a.quiet);
+    super::announce(&estimate, cfg.threads, a.quiet);
     let progress = Progress::new("drr", "blocks", cost::drr_blocks(&cfg), a.quiet);
     let r = estimate_drr_with(&cfg, &progress)?;
     progress.finish();
@@ -152,8 +160,8 @@ fn drr_journaled(
         shard: a.shard,
     };
     stir::ops::block_header(scene, cfg, &opts)?;
-    let mut out = OutputSet::open(dir)?;
-    super::announce(estimate, a.quiet);
+    let mut out = OutputSet::open_with(dir, a.overwrite)?;
+    super::announce(estimate, cfg.threads, a.quiet);
     if let Err(e) = stir::interrupt::install() {
         eprintln!("stir: warning: cannot catch SIGINT/SIGTERM: {e}");
     }
@@ -251,8 +259,8 @@ pub fn cmd_scan(a: ScanArgs) -> Result<()> {
     let base = config(&scene)?;
     let estimate = cost::estimate_sweep(&base, sweep);
     super::gate(&estimate, a.force, "command line")?;
-    let mut out = OutputSet::open(&a.out)?;
-    super::announce(&estimate, a.quiet);
+    let mut out = OutputSet::open_with(&a.out, a.overwrite)?;
+    super::announce(&estimate, base.threads, a.quiet);
     let progress = Progress::new("scan", "blocks", cost::sweep_blocks(&base, sweep), a.quiet);
     let results = run_sweep_with(&base, sweep, &progress)?;
     progress.finish();

@@ -3,7 +3,7 @@
 //! estimator's (`stir drr --shard`).
 
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::Result;
 use clap::Args;
@@ -20,9 +20,59 @@ pub struct MergeArgs {
     /// per shard, in any order.
     #[arg(required = true)]
     shards: Vec<PathBuf>,
-    /// Output directory of the merged run.
+    /// Output directory of the merged run (not one of the shards' folders).
     #[arg(long)]
     out: PathBuf,
+    /// Write into the output folder even when it holds files that no stir run wrote there
+    /// (outputs replace files of the same name; nothing else is touched).
+    #[arg(long)]
+    overwrite: bool,
+}
+
+/// `--out` names one of the shards (bad input, exit code 2).
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "command line: --out {out}: is the shard folder {shard}, which the merge reads; the merged \
+     outputs would replace that shard's: choose another --out (e.g. the shards' parent/merged)"
+)]
+pub struct OutIsAShard {
+    /// `--out` as given.
+    out: String,
+    /// The shard as given.
+    shard: String,
+}
+
+/// `path` made absolute with symbolic links and `..` resolved, also when it does not exist yet
+/// (its deepest existing ancestor is resolved, the rest appended).
+fn resolved(path: &Path) -> PathBuf {
+    let abs = std::path::absolute(path).unwrap_or_else(|_| path.to_path_buf());
+    let mut rest = Vec::new();
+    let mut base = abs.as_path();
+    loop {
+        if let Ok(c) = std::fs::canonicalize(base) {
+            return rest.iter().rev().fold(c, |p: PathBuf, n| p.join(n));
+        }
+        match (base.parent(), base.file_name()) {
+            (Some(parent), Some(name)) => {
+                rest.push(name.to_os_string());
+                base = parent;
+            }
+            _ => return abs,
+        }
+    }
+}
+
+/// Refuse an `out` that names one of `shards` (compared as resolved paths, so `a/../b`,
+/// `./b` and links to `b` are `b`).
+fn check_out(out: &Path, shards: &[PathBuf]) -> Result<(), OutIsAShard> {
+    let o = resolved(out);
+    match shards.iter().find(|s| resolved(s) == o) {
+        Some(s) => Err(OutIsAShard {
+            out: out.display().to_string(),
+            shard: s.display().to_string(),
+        }),
+        None => Ok(()),
+    }
 }
 
 /// The merged journal: the run in one piece, so `--resume --out DIR` finds it done and the
@@ -44,8 +94,9 @@ fn write_journal<T: serde::Serialize>(
 /// `stir merge`.
 pub fn cmd_merge(a: MergeArgs) -> Result<()> {
     // Everything is checked before the output folder is touched.
+    check_out(&a.out, &a.shards)?;
     let merged = stir::ops::merge(&a.shards, true)?;
-    let mut out = OutputSet::open(&a.out)?;
+    let mut out = OutputSet::open_with(&a.out, a.overwrite)?;
     let stdout = std::io::stdout();
     let scene = match &merged {
         Merged::Msd(m) => {

@@ -41,15 +41,27 @@ pub fn gate(estimate: &stir::cost::WorkEstimate, force: bool, file: &str) -> any
 }
 
 /// For long work and unless `quiet`, say on standard error what is coming (once the output
-/// folder is secured, just before the work starts).
-pub fn announce(estimate: &stir::cost::WorkEstimate, quiet: bool) {
+/// folder is secured, just before the work starts): the estimate, which is for the reference
+/// machine's 2 cores, and the worker threads this run uses (`threads`, 0 = all cores).
+pub fn announce(estimate: &stir::cost::WorkEstimate, threads: usize, quiet: bool) {
     if !quiet && estimate.seconds() >= ANNOUNCE_SECONDS {
-        eprintln!(
-            "stir: estimated work ≈ {} on 2 cores ({})",
-            stir::numfmt::duration(estimate.seconds()),
-            estimate.describe()
-        );
+        eprintln!("stir: {}", announcement(estimate, threads));
     }
+}
+
+/// The text of [`announce`].
+fn announcement(estimate: &stir::cost::WorkEstimate, threads: usize) -> String {
+    let used = match threads {
+        0 => std::thread::available_parallelism().map_or(1, |p| p.get()),
+        n => n,
+    };
+    format!(
+        "estimated work ≈ {} on the reference machine's 2 cores; this run uses {used} thread{} \
+         ({})",
+        stir::numfmt::duration(estimate.seconds()),
+        if used == 1 { "" } else { "s" },
+        estimate.describe()
+    )
 }
 
 /// The exit code of an error: 2 for bad input, 1 for a failure while running, 3
@@ -98,6 +110,7 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             || cause.is::<flags::FlagError>()
             || cause.is::<stir::cost::CostError>()
             || cause.is::<pass::PassError>()
+            || cause.is::<merge::OutIsAShard>()
         {
             return 2;
         }
@@ -119,8 +132,12 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
                 _ => 2,
             };
         }
-        if cause.is::<OutputError>() {
-            return 1;
+        if let Some(e) = cause.downcast_ref::<OutputError>() {
+            // `--out /` or the home folder is a bad flag; the rest fail at run time.
+            return match e {
+                OutputError::Forbidden { .. } => 2,
+                _ => 1,
+            };
         }
     }
     1

@@ -210,7 +210,7 @@ pub fn cmd_pdf(a: PdfArgs) -> Result<()> {
     let cfg = config(&a)?;
     let work = stir::cost::estimate_pdf_predict(&cfg);
     super::gate(&work, a.force, "command line")?;
-    super::announce(&work, a.csv);
+    super::announce(&work, cfg.threads, a.csv);
     let p = predict(&cfg)?;
     let stdout = std::io::stdout();
     let mut out = stdout.lock();

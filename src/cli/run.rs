@@ -40,6 +40,10 @@ pub struct RunArgs {
     /// Start even when the estimated work or memory is beyond the limits (see `stir::cost`).
     #[arg(long)]
     force: bool,
+    /// Write into the output folder even when it holds files that no stir run wrote there
+    /// (outputs replace files of the same name; nothing else is touched).
+    #[arg(long)]
+    overwrite: bool,
     /// Continue the run journaled in --out: skip the realizations already done (a journal of
     /// another scene, seed, version or shard is refused). Without a journal, start afresh.
     #[arg(long)]
@@ -177,8 +181,8 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
         );
     }
     // Checked, created and locked before any work.
-    let mut out = OutputSet::open(&out_dir)?;
-    super::announce(&estimate, a.quiet);
+    let mut out = OutputSet::open_with(&out_dir, a.overwrite)?;
+    super::announce(&estimate, scene.settings.threads, a.quiet);
     let stdout = std::io::stdout();
     if let (Some(sweep), Some(base)) = (&m.scan, &drr) {
         let total = cost::sweep_blocks(base, sweep);

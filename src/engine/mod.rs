@@ -413,6 +413,8 @@ pub fn result_meta(scene: &Scene, plan: &Plan, spec: &RunRange, wall_s: f64) -> 
         fit_window: scene.measures.msd.as_ref().and_then(|m| m.fit),
         d_bulk: scene.swimmer.d_bulk(n),
         wall_s,
+        resumed: 0,
+        resumed_pair_evaluations: 0,
         planned: spec.range.end - spec.range.start,
         shard: None,
         simd: plan.simd.name(),

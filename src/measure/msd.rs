@@ -187,6 +187,10 @@ pub struct ResultMeta {
     pub d_bulk: f64,
     /// Wall-clock time of the simulation (s).
     pub wall_s: f64,
+    /// Realizations read from a journal (`--resume`), not run in [`ResultMeta::wall_s`].
+    pub resumed: u64,
+    /// The pair evaluations of those realizations (work not done in [`ResultMeta::wall_s`]).
+    pub resumed_pair_evaluations: u64,
     /// Realizations the run was asked for (`R`, or a shard's share); fewer in the result
     /// means the run was interrupted and its outputs are partial.
     pub planned: u64,
@@ -406,8 +410,12 @@ impl MsdResult {
 
     /// Far-field pair evaluations per second of wall time (0 when nothing was timed).
     pub fn throughput(&self) -> f64 {
+        let done = self
+            .counters
+            .get("pair_evaluations")
+            .saturating_sub(self.meta.resumed_pair_evaluations);
         if self.meta.wall_s > 0.0 {
-            self.counters.get("pair_evaluations") as f64 / self.meta.wall_s
+            done as f64 / self.meta.wall_s
         } else {
             0.0
         }

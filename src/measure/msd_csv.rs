@@ -78,13 +78,7 @@ impl MsdResult {
                 }
             }
         }
-        let _ = writeln!(
-            s,
-            "  wall {:.3} s, {:.3e} pair evaluations/s ({} vector path)",
-            self.meta.wall_s,
-            self.throughput(),
-            self.meta.simd
-        );
+        let _ = writeln!(s, "  {}", self.wall_text());
         if let Some((i, n)) = self.meta.shard {
             let _ = writeln!(s, "  shard {i}/{n}: merge the shards with `stir merge`");
         }
@@ -99,6 +93,24 @@ impl MsdResult {
             let _ = writeln!(s, "  warning: {w}");
         }
         s
+    }
+
+    /// The wall time and the throughput of the work this invocation did: after `--resume`,
+    /// the realizations from the journal are not counted (their work was done before).
+    fn wall_text(&self) -> String {
+        let wall = format!("wall {:.3} s", self.meta.wall_s);
+        let simd = format!("({} vector path)", self.meta.simd);
+        let rate = format!("{:.3e} pair evaluations/s", self.throughput());
+        match self.meta.resumed {
+            0 => format!("{wall}, {rate} {simd}"),
+            k if k >= self.realizations => {
+                format!("{wall}: all {k} realizations from the journal, none run now {simd}")
+            }
+            k => format!(
+                "{wall} for the {} realizations run now ({k} from the journal), {rate} {simd}",
+                self.realizations - k
+            ),
+        }
     }
 
     /// `msd.csv` as bytes: `t, msd, msd_stderr, msd_x, msd_y, msd_z, samples`, then, with two

@@ -255,6 +255,17 @@ fn checked<T: DeserializeOwned>(
     Ok((header, entries, scene))
 }
 
+/// The sum of the entries' seconds, to the nanosecond (the resolution of the clock that timed
+/// them): a sum of floats would print as `43.834512430000025` where a run's own wall time
+/// prints as `43.83451243`.
+fn total_seconds<T>(entries: &[Entry<T>]) -> f64 {
+    let ns: u128 = entries
+        .iter()
+        .map(|e| (e.seconds * 1e9).round() as u128)
+        .sum();
+    ns as f64 / 1e9
+}
+
 /// Merge the shards of an event-engine run.
 fn merge_msd(dirs: &[PathBuf], quiet: bool) -> Result<MergedMsd, MergeError> {
     let (header, mut entries, scene) = checked::<RealizationSums>(dirs)?;
@@ -266,7 +277,7 @@ fn merge_msd(dirs: &[PathBuf], quiet: bool) -> Result<MergedMsd, MergeError> {
         quiet,
         range: 0..header.total,
     };
-    let seconds: f64 = entries.iter().map(|e| e.seconds).sum();
+    let seconds = total_seconds(&entries);
     let meta = engine::result_meta(&scene, &plan, &spec, seconds);
     let result = MsdResult::assemble(meta, entries.iter().map(|e| e.sums.clone()).collect());
     Ok(MergedMsd {
@@ -281,7 +292,7 @@ fn merge_msd(dirs: &[PathBuf], quiet: bool) -> Result<MergedMsd, MergeError> {
 fn merge_drr(dirs: &[PathBuf]) -> Result<MergedDrr, MergeError> {
     let (header, entries, scene) = checked::<BlockTally>(dirs)?;
     let cfg = DrrConfig::from_scene(&scene)?;
-    let seconds: f64 = entries.iter().map(|e| e.seconds).sum();
+    let seconds = total_seconds(&entries);
     let tallies: Vec<BlockTally> = entries.iter().map(|e| e.sums.clone()).collect();
     let result = drr::result_from_blocks(&cfg, &tallies, seconds);
     Ok(MergedDrr {

@@ -258,8 +258,10 @@ pub fn run_journaled(
     }
     let resumed = entries.len() as u64;
     let mut per: Vec<RealizationSums> = entries.into_iter().map(|e| e.sums).collect();
-    per.extend(run.done.into_iter().map(|(s, _)| s));
     let mut meta = run.meta;
+    meta.resumed = resumed;
+    meta.resumed_pair_evaluations = per.iter().map(|s| s.counters.get("pair_evaluations")).sum();
+    per.extend(run.done.into_iter().map(|(s, _)| s));
     meta.shard = opts.shard.map(|s| (s.i, s.n));
     Ok(JournaledRun {
         result: MsdResult::assemble(meta, per),

@@ -5,6 +5,7 @@
 //! ever written: [`write_csv`] and [`write_csv_to`] refuse rows holding one, and the plots skip
 //! such points.
 
+pub mod lock;
 mod pdf_plot;
 mod plot;
 pub mod set;
