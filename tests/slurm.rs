@@ -79,9 +79,14 @@ impl Slurm {
     /// `stir-array.sbatch SCENE OUTDIR` as task 1 of an array of one, after `restarts`
     /// requeues, in a process group of its own (as SLURM runs a job step).
     fn task(&self, scene: &str, restarts: u32, env: &[(&str, &str)]) -> Child {
+        self.task_of(&[scene, self.out().to_str().unwrap()], restarts, env)
+    }
+
+    /// `stir-array.sbatch ARGS…` as [`Slurm::task`] does.
+    fn task_of(&self, args: &[&str], restarts: u32, env: &[(&str, &str)]) -> Child {
         let mut c = Command::new("bash");
         c.arg(repo("scripts/slurm/stir-array.sbatch"))
-            .args([scene, self.out().to_str().unwrap()])
+            .args(args)
             .env("STIR", env!("CARGO_BIN_EXE_stir"))
             .env("PATH", self.path())
             .env("SLURM_JOB_ID", "77")
@@ -174,8 +179,13 @@ fn term_cancels_the_task_without_requeueing_and_the_merge_names_the_shard() {
     kill("-TERM", &t.id().to_string());
     let (code, err) = finish(t);
     assert_eq!(code, Some(3), "{err}");
+    let again = format!(
+        "not requeued: continue with `sbatch --array=1 stir-array.sbatch {} {} 1`",
+        scene(),
+        s.out().display()
+    );
     assert!(
-        err.contains("shard 1/1 interrupted (cancel); not requeued"),
+        err.contains("shard 1/1 interrupted (cancel); ") && err.contains(&again),
         "{err}"
     );
     assert_eq!(s.calls(), Vec::<String>::new(), "{err}");
@@ -304,7 +314,7 @@ fn submit_passes_shared_options_to_both_jobs_and_the_merge_follows_any_end() {
                 "sbatch --parsable --array=1-4".to_string(),
                 format!("--output={}/stir-shard-%A_%a.log", logs.display()),
                 "--account=proj --partition cpu --cpus-per-task=8 --time=02:00:00".into(),
-                format!("stir-array.sbatch {} {}", scene(), out.display()),
+                format!("stir-array.sbatch {} {} 4", scene(), out.display()),
             ],
         ),
         (
@@ -344,4 +354,33 @@ fn submit_passes_shared_options_to_both_jobs_and_the_merge_follows_any_end() {
     assert!(o.status.success(), "{}", text(&o.stderr));
     let calls = s.calls();
     assert!(calls.iter().all(|c| c.contains("--qos=long")), "{calls:?}");
+}
+
+/// With N given, the array task id is the shard number: shard 2 of 2 runs alone as an array of
+/// one task (id 2), as a cancelled shard is run again; an id outside 1..N is refused (exit
+/// code 2) before stir starts.
+#[test]
+fn with_n_given_the_task_id_is_the_shard() {
+    let s = Slurm::new();
+    let out = s.out();
+    let o = s.out().display().to_string();
+    let sc = scene();
+    let only_2 = [
+        ("SLURM_ARRAY_TASK_ID", "2"),
+        ("SLURM_ARRAY_TASK_MIN", "2"),
+        ("SLURM_ARRAY_TASK_MAX", "2"),
+    ];
+    let (code, err) = finish(s.task_of(&[&sc, &o, "2"], 0, &only_2));
+    assert_eq!(code, Some(0), "{err}");
+    assert!(err.contains("shard 2/2 into"), "{err}");
+    let summary = std::fs::read_to_string(out.join("shard-2-of-2/summary.csv")).unwrap();
+    assert!(summary.contains(",complete,12,2/2"), "{summary}");
+    assert!(!out.join("shard-1-of-1").exists());
+
+    let (code, err) = finish(s.task_of(&[&sc, &o, "1"], 0, &only_2));
+    assert_eq!(code, Some(2), "{err}");
+    assert!(
+        err.contains("array task id 2 is not a shard of 1..1"),
+        "{err}"
+    );
 }

@@ -1,10 +1,12 @@
 #!/bin/bash
 # One shard of a stir run per SLURM array task. Submit with submit.sh, or by hand:
 #
-#   sbatch --array=1-N scripts/slurm/stir-array.sbatch SCENE.toml OUTDIR
+#   sbatch --array=1-N scripts/slurm/stir-array.sbatch SCENE.toml OUTDIR [N]
 #
-# Task I (of the N in the array) runs `stir run SCENE --shard I/N --resume` into
-# OUTDIR/shard-I-of-N. Every completed realization is journaled there, so a task that is
+# Task I runs `stir run SCENE --shard I/N --resume` into OUTDIR/shard-I-of-N. With N given,
+# the task id is the shard number (1..N), so some shards can be run again alone
+# (`sbatch --array=2,5 … SCENE OUTDIR 8`); without it, N is the array's size and shards are
+# numbered from the array's first id. Every completed realization is journaled there, so a task that is
 # requeued (node failure, preemption, or its own requeue at the time limit, below) continues
 # where it stopped instead of starting over. When all tasks have ended, stir-merge.sbatch
 # combines the shards into OUTDIR/merged, bitwise identical to the run in one piece.
@@ -30,21 +32,30 @@
 #SBATCH --output=stir-shard-%A_%a.log
 
 set -u
-if [ $# -ne 2 ]; then
-    echo "usage: sbatch --array=1-N $0 SCENE.toml OUTDIR" >&2
+if [ $# -lt 2 ] || [ $# -gt 3 ]; then
+    echo "usage: sbatch --array=1-N $0 SCENE.toml OUTDIR [N]" >&2
     exit 2
 fi
 scene=$1
 outdir=$2
 : "${SLURM_ARRAY_TASK_ID:?not an array task: submit with sbatch --array=1-N}"
-first=${SLURM_ARRAY_TASK_MIN:-1}
-if [ -n "${SLURM_ARRAY_TASK_COUNT:-}" ]; then
-    n=$SLURM_ARRAY_TASK_COUNT
+if [ $# -eq 3 ]; then
+    n=$3
+    i=$SLURM_ARRAY_TASK_ID
+    if ! [ "$i" -ge 1 ] 2>/dev/null || ! [ "$i" -le "$n" ] 2>/dev/null; then
+        echo "stir-array: array task id $i is not a shard of 1..$n" >&2
+        exit 2
+    fi
 else
-    n=$((${SLURM_ARRAY_TASK_MAX:?} - first + 1))
+    first=${SLURM_ARRAY_TASK_MIN:-1}
+    if [ -n "${SLURM_ARRAY_TASK_COUNT:-}" ]; then
+        n=$SLURM_ARRAY_TASK_COUNT
+    else
+        n=$((${SLURM_ARRAY_TASK_MAX:?} - first + 1))
+    fi
+    # Arrays may start at 0 or 1: shards are numbered 1..N.
+    i=$((SLURM_ARRAY_TASK_ID - first + 1))
 fi
-# Arrays may start at 0 or 1: shards are numbered 1..N.
-i=$((SLURM_ARRAY_TASK_ID - first + 1))
 dir="$outdir/shard-$i-of-$n"
 mkdir -p "$outdir"
 task="${SLURM_ARRAY_JOB_ID:-$SLURM_JOB_ID}_$SLURM_ARRAY_TASK_ID"
@@ -85,12 +96,12 @@ fi
 if [ $rc -eq 3 ]; then
     restarts=${SLURM_RESTART_COUNT:-0}
     if [ "$reason" != timelimit ]; then
-        echo "stir-array: shard $i/$n interrupted (${reason:-stir was signalled}); not requeued: resubmit the task to continue" >&2
+        echo "stir-array: shard $i/$n interrupted (${reason:-stir was signalled}); not requeued: continue with \`sbatch --array=$i stir-array.sbatch $scene $outdir $n\`" >&2
     elif [ "$restarts" -lt "${STIR_MAX_REQUEUE:-20}" ]; then
         echo "stir-array: shard $i/$n stopped before the time limit; requeueing (restart $((restarts + 1)))" >&2
         scontrol requeue "$task"
     else
-        echo "stir-array: shard $i/$n stopped at the time limit $restarts times; giving up (resubmit to continue)" >&2
+        echo "stir-array: shard $i/$n stopped at the time limit $restarts times; giving up: continue with \`sbatch --array=$i stir-array.sbatch $scene $outdir $n\`" >&2
     fi
 fi
 exit $rc

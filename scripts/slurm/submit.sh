@@ -39,7 +39,7 @@ here=$(cd "$(dirname "$0")" && pwd)
 mkdir -p "$outdir/logs"
 array=$(sbatch --parsable --array="1-$n" --output="$outdir/logs/stir-shard-%A_%a.log" \
     ${both[@]+"${both[@]}"} ${array_only[@]+"${array_only[@]}"} \
-    "$here/stir-array.sbatch" "$scene" "$outdir")
+    "$here/stir-array.sbatch" "$scene" "$outdir" "$n")
 array=${array%%;*}
 merge=$(sbatch --parsable --dependency="afterany:$array" \
     --output="$outdir/logs/stir-merge-%j.log" ${both[@]+"${both[@]}"} \
