@@ -204,6 +204,7 @@ impl OutputSet {
         fs::create_dir(&set.staging).map_err(io_err(&set.staging, "create the staging folder"))?;
         Ok(set)
     }
+
     /// The folder.
     pub fn dir(&self) -> &Path {
         &self.dir
