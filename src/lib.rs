@@ -12,7 +12,8 @@
 //!   shared by every estimator and engine.
 //! - [`swimmer`]: parameters `(a, V, β)`, run-length laws and tumble laws.
 //! - [`rng`], [`stats`]: index-seeded random streams; tallies and estimates.
-//! - [`scene`]: TOML → validated [`scene::Scene`].
+//! - [`scene`]: TOML → validated [`scene::Scene`]; [`units`]: values with physical units and
+//!   the swimmer units scenes are converted to.
 //! - [`estimate`]: the fast, time-free `D_rr` estimator.
 //! - [`engine`]: the event-driven time-domain engine.
 //! - [`output`]: atomic CSV/SVG/TOML writers; [`numfmt`]: numbers as text for files and people.
@@ -40,3 +41,4 @@ pub mod stats;
 pub mod swimmer;
 pub mod tails;
 pub mod timestep;
+pub mod units;

@@ -66,6 +66,7 @@ fn scene(
             seed: 1,
             threads: 0,
         },
+        units: None,
     }
 }
 

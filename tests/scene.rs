@@ -44,6 +44,7 @@ fn minimal_scene_fills_every_default() {
             seed: 1,
             threads: 0,
         },
+        units: None,
     };
     assert_eq!(s, expected);
 }
@@ -250,14 +251,14 @@ fn raw_scene_from_code_and_key_renaming() {
         version: Some(1),
         name: Some("cli".into()),
         suspension: RawSuspension {
-            density: Some(1e-3),
+            density: Some(1e-3.into()),
             ..Default::default()
         },
         ..Default::default()
     };
     raw.swimmer.run = Some(RawRunLaw {
         law: RunLawName::Fixed,
-        length: Some(-2.0),
+        length: Some((-2.0).into()),
     });
     let err = validate(raw.clone(), "command line").unwrap_err();
     assert_eq!(err.key(), Some("swimmer.run.length"));
@@ -270,7 +271,7 @@ fn raw_scene_from_code_and_key_renaming() {
         err.to_string(),
         "command line: --lambda = -2: must be a finite number > 0"
     );
-    raw.swimmer.run.as_mut().unwrap().length = Some(2.0);
+    raw.swimmer.run.as_mut().unwrap().length = Some(2.0.into());
     assert_eq!(
         validate(raw, "command line").unwrap().run_law,
         RunLaw::Fixed(2.0)

@@ -13,7 +13,7 @@ use stir::numfmt::sig;
 use stir::output::OutputSet;
 use stir::progress::Progress;
 use stir::scene::error::fmt_num;
-use stir::scene::raw::{BcName, RawScan, RawTimes};
+use stir::scene::raw::{BcName, RawQuantity, RawScan, RawTimes};
 use stir::scene::validate::MAX_GRID_POINTS;
 use stir::scene::SceneError;
 
@@ -24,15 +24,16 @@ use super::flags::{self, parse_count, BcArg, FlagError, ModelArgs, RunLawArg};
 pub struct DrrArgs {
     #[command(flatten)]
     model: ModelArgs,
-    /// Mean run length λ (length); default 100 (infinite runs have none).
-    #[arg(long, allow_hyphen_values = true)]
-    lambda: Option<f64>,
+    /// Mean run length λ (length, e.g. 20um); default 100 (infinite runs have none), or the
+    /// preset's.
+    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    lambda: Option<RawQuantity>,
     /// Domain.
     #[arg(long, value_enum, default_value_t = BcArg::Unbounded)]
     bc: BcArg,
     /// Box side L (length), for periodic and antipodal.
-    #[arg(long = "box", allow_hyphen_values = true)]
-    box_side: Option<f64>,
+    #[arg(long = "box", allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    box_side: Option<RawQuantity>,
     /// Print one CSV row (with header) instead of a summary.
     #[arg(long)]
     csv: bool,
@@ -61,8 +62,8 @@ pub struct ScanArgs {
     #[command(flatten)]
     model: ModelArgs,
     /// Box sides L, comma separated; omit for an open-space sweep over λ.
-    #[arg(long = "box", value_delimiter = ',', allow_hyphen_values = true)]
-    boxes: Vec<f64>,
+    #[arg(long = "box", value_delimiter = ',', allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    boxes: Vec<RawQuantity>,
     /// Box conventions, comma separated.
     #[arg(
         long,
@@ -100,20 +101,25 @@ fn config(scene: &stir::scene::Scene) -> Result<DrrConfig> {
     })
 }
 
-/// The run length a `drr` invocation asks for: the flag, or 100 for the laws that have one.
-fn lambda_of(m: &ModelArgs, lambda: Option<f64>) -> Option<f64> {
+/// The run length a `drr` invocation asks for: the flag, or 100 for the laws that have one
+/// (with a preset: the preset's).
+fn lambda_of(m: &ModelArgs, lambda: Option<RawQuantity>) -> Option<RawQuantity> {
     match (m.run_law, lambda) {
-        (RunLawArg::Infinite, l) => l,
+        (Some(RunLawArg::Infinite), l) => l,
         (_, Some(l)) => Some(l),
-        (_, None) => Some(100.0),
+        (_, None) if m.preset.is_some() => None,
+        (_, None) => Some(100.0.into()),
     }
 }
 
 /// `stir drr`.
 pub fn cmd_drr(a: DrrArgs) -> Result<()> {
-    let raw = a
-        .model
-        .raw_scene("drr", lambda_of(&a.model, a.lambda), a.bc.raw(), a.box_side)?;
+    let raw = a.model.raw_scene(
+        "drr",
+        lambda_of(&a.model, a.lambda.clone()),
+        a.bc.raw(),
+        a.box_side.clone(),
+    )?;
     let scene = flags::validate(raw).map_err(|e| a.model.mark_defaults(e))?;
     let cfg = config(&scene)?;
     let estimate = cost::estimate_drr(&cfg);
@@ -127,10 +133,18 @@ pub fn cmd_drr(a: DrrArgs) -> Result<()> {
     progress.finish();
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
-    if a.csv {
-        stir::output::write_csv_to(&mut out, &[DrrRow::new(&cfg, &r)])?;
-    } else {
-        writeln!(out, "{}", drr_summary(&cfg, &r))?;
+    match (a.csv, scene.units) {
+        (true, None) => stir::output::write_csv_to(&mut out, &[DrrRow::new(&cfg, &r)])?,
+        (true, Some(u)) => {
+            let csv = stir::output::csv_of(&[DrrRow::new(&cfg, &r)])?;
+            out.write_all(&u.drr_csv(&[&r], &csv)?)?;
+        }
+        (false, units) => {
+            writeln!(out, "{}", drr_summary(&cfg, &r))?;
+            if let Some(u) = units {
+                writeln!(out, "{}", u.drr_summary(&r))?;
+            }
+        }
     }
     Ok(())
 }
@@ -182,7 +196,10 @@ fn drr_journaled(
         .into());
     }
     let r = &run.result;
-    let csv = stir::output::csv_of(&[DrrRow::new(cfg, r)])?;
+    let mut csv = stir::output::csv_of(&[DrrRow::new(cfg, r)])?;
+    if let Some(u) = scene.units {
+        csv = u.drr_csv(&[r], &csv)?;
+    }
     out.write("drr.csv", &csv)?;
     let toml = stir::scene::to_toml(scene, env!("CARGO_PKG_VERSION"));
     out.write("scene.toml", toml.as_bytes())?;
@@ -193,6 +210,9 @@ fn drr_journaled(
         o.write_all(&csv)?;
     } else {
         writeln!(o, "{}", drr_summary(cfg, r))?;
+        if let Some(u) = scene.units {
+            writeln!(o, "{}", u.drr_summary(r))?;
+        }
         if let Some(s) = a.shard {
             writeln!(o, "  shard {s}: merge the shards with `stir merge`")?;
         }
@@ -210,19 +230,15 @@ fn progress_done(run: &stir::ops::BlockRun) -> u64 {
 /// scene's rules under the flags' names.
 pub fn cmd_scan(a: ScanArgs) -> Result<()> {
     grid_flags(&a)?;
-    let grid = RawTimes::Log {
-        from: a.from,
-        to: a.to,
-        points: a.points,
-    };
+    let grid = RawTimes::log(a.from, a.to, a.points);
     let boxed = !a.boxes.is_empty();
     // The run length is a placeholder that every point of the sweep replaces (as in
     // scenarios/scaling_function.toml); infinite runs have none.
-    let lambda = (a.model.run_law != RunLawArg::Infinite).then_some(1.0);
+    let lambda = (a.model.run_law != Some(RunLawArg::Infinite)).then_some(1.0.into());
     let (bc, side) = if boxed {
         (
             a.bc.first().copied().unwrap_or(BcArg::Periodic).raw(),
-            Some(a.boxes[0]),
+            Some(a.boxes[0].clone()),
         )
     } else {
         (BcName::Unbounded, None)

@@ -5,42 +5,50 @@
 use clap::{Args, ValueEnum};
 
 use stir::scene::raw::{
-    BcName, RawChain, RawDrr, RawFarField, RawRunLaw, RawScene, RawSuspension, RawTumble,
-    RunLawName, TumbleLawName,
+    BcName, RawChain, RawDrr, RawFarField, RawQuantity, RawRunLaw, RawScene, RawSuspension,
+    RawTumble, RunLawName, TumbleLawName,
 };
 use stir::scene::{self, Scene, SceneError};
 
-/// Flags shared by `drr` and `scan`; defaults are the paper's (a = V = 1, β = 2).
+/// Flags shared by `drr` and `scan`; defaults are the paper's (a = V = 1, β = 2). Lengths,
+/// speeds and densities may carry a unit (`--radius 1um --speed 20um/s --density 1e9/ml`);
+/// the radius and speed then set the swimmer units every plain number is in.
 #[derive(Args, Clone, Debug)]
 pub struct ModelArgs {
+    /// An organism (e_coli, c_reinhardtii, janus_colloid): radius, speed, β, run and tumble
+    /// laws in physical units; the other flags override it.
+    #[arg(long)]
+    pub preset: Option<String>,
     /// Dimensionless dipole strength β = κ/(V a²); > 0 pusher, < 0 puller.
     #[arg(long, allow_hyphen_values = true)]
     pub beta: Option<f64>,
-    /// Swimmer radius a (length).
-    #[arg(long, allow_hyphen_values = true)]
-    pub radius: Option<f64>,
-    /// Swimming speed V (length/time).
-    #[arg(long, allow_hyphen_values = true)]
-    pub speed: Option<f64>,
-    /// Run-length law.
-    #[arg(long, value_enum, default_value_t = RunLawArg::Fixed)]
-    pub run_law: RunLawArg,
-    /// Tumble law: uniform, angle:DEG (fixed turning angle) or cos:G (mean cosine G).
-    #[arg(long, default_value = "uniform")]
-    pub tumble: String,
-    /// Number density n (1/length³); default 1e-6 unless --volume-fraction or --swimmers.
-    #[arg(long, allow_hyphen_values = true)]
-    pub density: Option<f64>,
-    /// Volume fraction Φ = (4π/3) a³ n.
-    #[arg(long, allow_hyphen_values = true)]
-    pub volume_fraction: Option<f64>,
+    /// Swimmer radius a (length, e.g. 1um).
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_quantity)]
+    pub radius: Option<RawQuantity>,
+    /// Swimming speed V (length/time, e.g. 20um/s).
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_quantity)]
+    pub speed: Option<RawQuantity>,
+    /// Run-length law (default fixed, or the preset's).
+    #[arg(long, value_enum)]
+    pub run_law: Option<RunLawArg>,
+    /// Tumble law: uniform, angle:DEG (fixed turning angle) or cos:G (mean cosine G); default
+    /// uniform, or the preset's.
+    #[arg(long)]
+    pub tumble: Option<String>,
+    /// Number density n (1/length³, e.g. 1e9/ml); default 1e-6 unless --volume-fraction or
+    /// --swimmers.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_quantity)]
+    pub density: Option<RawQuantity>,
+    /// Volume fraction Φ = (4π/3) a³ n (e.g. 0.01 or 1%).
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_quantity)]
+    pub volume_fraction: Option<RawQuantity>,
     /// Swimmer count in the box (n = N / L³); integer forms such as 2e3 are accepted.
     #[arg(long, allow_hyphen_values = true, value_parser = parse_count)]
     pub swimmers: Option<i64>,
     /// Exclusion radius ε (length): runs passing within ε of the tracer are left out.
     /// Default: the radius. 0 gives the pure point-dipole model.
-    #[arg(long, allow_hyphen_values = true)]
-    pub exclusion: Option<f64>,
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_quantity)]
+    pub exclusion: Option<RawQuantity>,
     /// Number of sampled chains (default 1e6 unless --rel-error); 1e6 and 1000000 both work.
     #[arg(long, allow_hyphen_values = true, value_parser = parse_count)]
     pub samples: Option<i64>,
@@ -108,6 +116,12 @@ pub fn parse_count(s: &str) -> Result<i64, String> {
         }
         _ => Err(format!("{t:?} is not an integer (forms: 1000000, 1e6)")),
     }
+}
+
+/// A number that may carry its unit (`20um/s`); the unit is checked in validation, under the
+/// flag's name.
+pub fn parse_quantity(s: &str) -> Result<RawQuantity, String> {
+    Ok(RawQuantity::from_flag(s))
 }
 
 /// `--chain`: `auto` or a number of lags.
@@ -203,6 +217,7 @@ fn tumble(arg: &str) -> Result<RawTumble, FlagError> {
 /// The scene keys the flags write, so that flag errors are the scene validator's errors,
 /// reported under the flag's name. `scan` adds its grid's flags.
 const FLAG_KEYS: &[(&str, &str)] = &[
+    ("swimmer.preset", "--preset"),
     ("swimmer.run.length", "--lambda"),
     ("swimmer.run.law", "--run-law"),
     ("swimmer.run", "--run-law"),
@@ -249,48 +264,74 @@ pub fn rename(e: SceneError) -> SceneError {
 }
 
 impl ModelArgs {
-    /// The scene these flags describe, with run length `lambda` (`None`: the law's default; an
-    /// infinite run has none) in the domain `bc` with side `side`.
+    /// The run law these flags ask for (`--run-law`, else fixed); `None` when a preset gives
+    /// it and `--run-law` is absent.
+    pub fn run_law_name(&self) -> Option<RunLawName> {
+        match self.run_law {
+            Some(RunLawArg::Fixed) => Some(RunLawName::Fixed),
+            Some(RunLawArg::Exponential) => Some(RunLawName::Exponential),
+            Some(RunLawArg::Infinite) => Some(RunLawName::Infinite),
+            None if self.preset.is_some() => None,
+            None => Some(RunLawName::Fixed),
+        }
+    }
+
+    /// The scene these flags describe, with run length `lambda` (`None`: the law's default, or
+    /// the preset's; an infinite run has none) in the domain `bc` with side `side`.
     pub fn raw_scene(
         &self,
         name: &str,
-        lambda: Option<f64>,
+        lambda: Option<RawQuantity>,
         bc: BcName,
-        side: Option<f64>,
+        side: Option<RawQuantity>,
     ) -> Result<RawScene, FlagError> {
         let mut raw = RawScene {
             version: Some(i64::from(scene::SCHEMA_VERSION)),
             name: Some(name.to_string()),
             ..Default::default()
         };
-        let law = match self.run_law {
-            RunLawArg::Fixed => RunLawName::Fixed,
-            RunLawArg::Exponential => RunLawName::Exponential,
-            RunLawArg::Infinite => RunLawName::Infinite,
-        };
-        raw.swimmer.radius = self.radius;
-        raw.swimmer.speed = self.speed;
+        let preset = self.preset.as_deref().and_then(scene::presets::find);
+        raw.swimmer.preset = self.preset.clone();
+        raw.swimmer.radius = self.radius.clone();
+        raw.swimmer.speed = self.speed.clone();
         raw.swimmer.beta = self.beta;
-        raw.swimmer.run = Some(RawRunLaw {
-            law,
-            length: lambda,
-        });
-        raw.swimmer.tumble = Some(tumble(&self.tumble)?);
+        // A preset's run law stays unless a flag changes it; `--lambda` alone keeps its law,
+        // `--run-law` alone its length.
+        raw.swimmer.run = match (preset, self.run_law_name(), lambda) {
+            (Some(_), None, None) => None,
+            (Some(p), law, length) => {
+                let law = law.unwrap_or(p.run_law);
+                let length = length.or_else(|| {
+                    (law != RunLawName::Infinite)
+                        .then(|| RawQuantity::Text(p.run_length.to_string()))
+                });
+                Some(RawRunLaw { law, length })
+            }
+            (None, law, length) => Some(RawRunLaw {
+                law: law.unwrap_or(RunLawName::Fixed),
+                length,
+            }),
+        };
+        raw.swimmer.tumble = match (&self.tumble, preset) {
+            (Some(t), _) => Some(tumble(t)?),
+            (None, Some(_)) => None,
+            (None, None) => Some(tumble("uniform")?),
+        };
         raw.domain.bc = Some(bc);
         raw.domain.side = side;
-        raw.suspension = match (self.density, self.volume_fraction, self.swimmers) {
+        raw.suspension = match (&self.density, &self.volume_fraction, self.swimmers) {
             (None, None, None) => RawSuspension {
-                density: Some(1e-6),
+                density: Some(1e-6.into()),
                 ..Default::default()
             },
             (density, volume_fraction, swimmers) => RawSuspension {
                 swimmers,
-                density,
-                volume_fraction,
+                density: density.clone(),
+                volume_fraction: volume_fraction.clone(),
             },
         };
         raw.effects.far_field = Some(RawFarField {
-            exclusion: self.exclusion,
+            exclusion: self.exclusion.clone(),
         });
         raw.measure.drr = Some(RawDrr {
             samples: self.samples,
@@ -307,9 +348,23 @@ impl ModelArgs {
     /// default density with a large `--box` gives too many swimmers, and the message must not
     /// read as if `--density` had been typed).
     pub fn mark_defaults(&self, e: SceneError) -> SceneError {
-        if (self.density, self.volume_fraction, self.swimmers) != (None, None, None) {
+        if self.density.is_some() || self.volume_fraction.is_some() || self.swimmers.is_some() {
             return e;
         }
         e.rename_key(|k| (k == "--density").then(|| "--density (default)".to_string()))
     }
+}
+
+/// Values of a flag outside the scene (`stir pdf --t`, `--x`) of `kind`, converted to the
+/// scene's swimmer units when they carry a unit; an error names the flag.
+pub fn flag_values(
+    scene: &Scene,
+    flag: &'static str,
+    values: &[RawQuantity],
+    kind: stir::units::Kind,
+) -> Result<Vec<f64>, SceneError> {
+    values
+        .iter()
+        .map(|q| scene::validate::quantity_in(scene.units, q, kind, "command line", flag))
+        .collect()
 }

@@ -55,7 +55,10 @@ pub fn cmd_merge(a: MergeArgs) -> Result<()> {
             &m.scene
         }
         Merged::Drr(m) => {
-            let csv = stir::output::csv_of(&[DrrRow::new(&m.cfg, &m.result)])?;
+            let mut csv = stir::output::csv_of(&[DrrRow::new(&m.cfg, &m.result)])?;
+            if let Some(u) = m.scene.units {
+                csv = u.drr_csv(&[&m.result], &csv)?;
+            }
             out.write("drr.csv", &csv)?;
             let toml = stir::scene::to_toml(&m.scene, env!("CARGO_PKG_VERSION"));
             out.write("scene.toml", toml.as_bytes())?;

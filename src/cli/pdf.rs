@@ -8,8 +8,9 @@ use clap::Args;
 use serde::Serialize;
 
 use stir::estimate::pdf::{predict, PdfPredictConfig, PdfPrediction};
-use stir::scene::raw::{BcName, RawChain};
+use stir::scene::raw::{BcName, RawChain, RawQuantity};
 use stir::scene::DrrStop;
+use stir::units::Kind;
 
 use super::flags::{self, FlagError, ModelArgs, RunLawArg};
 
@@ -19,51 +20,55 @@ pub const DEFAULT_SAMPLES: i64 = 200_000;
 /// `stir pdf`.
 #[derive(Args)]
 pub struct PdfArgs {
+    /// An organism (e_coli, c_reinhardtii, janus_colloid); the other flags override it.
+    #[arg(long)]
+    preset: Option<String>,
     /// Dimensionless dipole strength β = κ/(V a²); > 0 pusher, < 0 puller.
     #[arg(long, allow_hyphen_values = true)]
     beta: Option<f64>,
-    /// Mean run length λ (length).
-    #[arg(long, default_value_t = 100.0, allow_hyphen_values = true)]
-    lambda: f64,
-    /// Number density n (1/length³).
-    #[arg(long, default_value_t = 1e-6, allow_hyphen_values = true)]
-    density: f64,
-    /// Output times, comma-separated (time, ≥ 0), e.g. `--t 100,1000`.
+    /// Mean run length λ (length); default 100, or the preset's.
+    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    lambda: Option<RawQuantity>,
+    /// Number density n (1/length³, e.g. 1e9/ml).
+    #[arg(long, default_value = "1e-6", allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    density: RawQuantity,
+    /// Output times, comma-separated (time, ≥ 0), e.g. `--t 100,1000` or `--t 1s,10s`.
     #[arg(
         long,
         value_delimiter = ',',
         required = true,
-        allow_hyphen_values = true
+        allow_hyphen_values = true,
+        value_parser = flags::parse_quantity
     )]
-    t: Vec<f64>,
-    /// Run-length law.
-    #[arg(long, value_enum, default_value_t = RunLawArg::Fixed)]
-    run_law: RunLawArg,
+    t: Vec<RawQuantity>,
+    /// Run-length law (default fixed, or the preset's).
+    #[arg(long, value_enum)]
+    run_law: Option<RunLawArg>,
     /// Tumble law: uniform, angle:DEG (fixed turning angle) or cos:G (mean cosine G).
-    #[arg(long, default_value = "uniform")]
-    tumble: String,
+    #[arg(long)]
+    tumble: Option<String>,
     /// Swimmer radius a (length).
-    #[arg(long, allow_hyphen_values = true)]
-    radius: Option<f64>,
+    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    radius: Option<RawQuantity>,
     /// Swimming speed V (length/time).
-    #[arg(long, allow_hyphen_values = true)]
-    speed: Option<f64>,
+    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    speed: Option<RawQuantity>,
     /// Exclusion radius ε (length): runs passing within ε of the tracer are left out.
     /// Default: the radius.
-    #[arg(long, allow_hyphen_values = true)]
-    exclusion: Option<f64>,
+    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    exclusion: Option<RawQuantity>,
     /// Periodic box side L (length), as the event engine's boxes, with round(n L³) swimmers;
     /// default open space.
-    #[arg(long = "box", allow_hyphen_values = true)]
-    side: Option<f64>,
+    #[arg(long = "box", allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    side: Option<RawQuantity>,
     /// Exclusion horizon T (time, ≥ every --t): the run in progress at t is examined for the
     /// exclusion up to T, as the engine examines runs up to its last output time. Default:
     /// the last --t.
-    #[arg(long, allow_hyphen_values = true)]
-    horizon: Option<f64>,
+    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    horizon: Option<RawQuantity>,
     /// Thresholds x (length), comma-separated; default 8 per decade around the core.
-    #[arg(long, value_delimiter = ',', allow_hyphen_values = true)]
-    x: Option<Vec<f64>>,
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    x: Option<Vec<RawQuantity>>,
     /// Samples per output time (default 2e5).
     #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_count)]
     samples: Option<i64>,
@@ -111,15 +116,16 @@ fn value_error(flag: &'static str, value: String, rule: &'static str) -> anyhow:
 /// The prediction's configuration from the flags, validated (exit code 2 on bad input).
 pub fn config(a: &PdfArgs) -> Result<PdfPredictConfig> {
     let model = ModelArgs {
+        preset: a.preset.clone(),
         beta: a.beta,
-        radius: a.radius,
-        speed: a.speed,
+        radius: a.radius.clone(),
+        speed: a.speed.clone(),
         run_law: a.run_law,
         tumble: a.tumble.clone(),
-        density: Some(a.density),
+        density: Some(a.density.clone()),
         volume_fraction: None,
         swimmers: None,
-        exclusion: a.exclusion,
+        exclusion: a.exclusion.clone(),
         samples: Some(a.samples.unwrap_or(DEFAULT_SAMPLES)),
         rel_error: None,
         max_samples: None,
@@ -127,14 +133,30 @@ pub fn config(a: &PdfArgs) -> Result<PdfPredictConfig> {
         seed: a.seed,
         threads: a.threads,
     };
-    let (bc, side) = match a.side {
-        Some(l) => (BcName::Periodic, Some(l)),
+    let (bc, side) = match &a.side {
+        Some(l) => (BcName::Periodic, Some(l.clone())),
         None => (BcName::Unbounded, None),
     };
-    let lambda = (a.run_law != RunLawArg::Infinite).then_some(a.lambda);
+    let lambda = match (&a.lambda, &a.preset) {
+        (Some(l), _) => Some(l.clone()),
+        (None, Some(_)) => None,
+        (None, None) => Some(100.0.into()),
+    }
+    .filter(|_| a.run_law != Some(RunLawArg::Infinite));
     let raw = model.raw_scene("pdf", lambda, bc, side)?;
     let scene = flags::validate(raw)?;
-    for &t in &a.t {
+    let t_flag = flags::flag_values(&scene, "--t", &a.t, Kind::Time)?;
+    let x_flag = match &a.x {
+        Some(x) => Some(flags::flag_values(&scene, "--x", x, Kind::Length)?),
+        None => None,
+    };
+    let horizon_flag = match &a.horizon {
+        Some(h) => {
+            Some(flags::flag_values(&scene, "--horizon", std::slice::from_ref(h), Kind::Time)?[0])
+        }
+        None => None,
+    };
+    for &t in &t_flag {
         if !(t.is_finite() && (0.0..=1e12).contains(&t)) {
             return Err(value_error(
                 "--t",
@@ -143,11 +165,11 @@ pub fn config(a: &PdfArgs) -> Result<PdfPredictConfig> {
             ));
         }
     }
-    let mut times = a.t.clone();
+    let mut times = t_flag;
     times.sort_by(f64::total_cmp);
     times.dedup();
     let t_last = *times.last().expect("clap requires --t");
-    let horizon = a.horizon.unwrap_or(t_last);
+    let horizon = horizon_flag.unwrap_or(t_last);
     if !(horizon.is_finite() && horizon >= t_last && horizon <= 1e12) {
         return Err(value_error(
             "--horizon",
@@ -155,7 +177,7 @@ pub fn config(a: &PdfArgs) -> Result<PdfPredictConfig> {
             "must be a finite number ≥ the last --t (and ≤ 1e12)",
         ));
     }
-    if let Some(xs) = &a.x {
+    if let Some(xs) = &x_flag {
         if let Some(x) = xs
             .iter()
             .find(|x| !(x.is_finite() && **x > 0.0 && **x <= 1e12))
@@ -182,7 +204,7 @@ pub fn config(a: &PdfArgs) -> Result<PdfPredictConfig> {
         times,
         horizon,
         samples,
-        thresholds: a.x.clone(),
+        thresholds: x_flag,
         seed: scene.settings.seed,
         threads: scene.settings.threads,
     })

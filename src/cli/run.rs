@@ -213,7 +213,11 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
         }
         let r = run.result;
         writeln!(stdout.lock(), "{}", drr_summary(cfg, &r))?;
-        let csv = stir::output::csv_of(&[DrrRow::new(cfg, &r)])?;
+        let mut csv = stir::output::csv_of(&[DrrRow::new(cfg, &r)])?;
+        if let Some(u) = scene.units {
+            writeln!(stdout.lock(), "{}", u.drr_summary(&r))?;
+            csv = u.drr_csv(&[&r], &csv)?;
+        }
         out.write("drr.csv", &csv)?;
     }
     if let Some(sp) = &m.split {
@@ -236,6 +240,9 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
         let r = &run.result;
         stir::engine::stage_msd_outputs(&scene, r, &mut out)?;
         writeln!(stdout.lock(), "{}", r.summary_text())?;
+        if let Some(u) = scene.units {
+            writeln!(stdout.lock(), "{}", u.msd_summary(r))?;
+        }
         if let Some(p) = stir::engine::stage_pdf_outputs(&scene, r, &mut out)? {
             writeln!(stdout.lock(), "{}", p.summary_text())?;
         }

@@ -8,7 +8,7 @@ use serde::Serialize;
 
 use stir::estimate::drr::DrrConfig;
 use stir::estimate::split::{estimate_split, EntrainmentSettings, SplitConfig, SplitResult};
-use stir::scene::raw::{BcName, RawNearField};
+use stir::scene::raw::{BcName, RawNearField, RawQuantity};
 
 use super::flags::{self, ModelArgs};
 
@@ -17,13 +17,13 @@ use super::flags::{self, ModelArgs};
 pub struct SplitArgs {
     #[command(flatten)]
     model: ModelArgs,
-    /// Mean run length λ (length).
-    #[arg(long, default_value_t = 100.0, allow_hyphen_values = true)]
-    lambda: f64,
+    /// Mean run length λ (length, e.g. 20um); default 100, or the preset's.
+    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    lambda: Option<RawQuantity>,
     /// Near radius R_near (length): runs that pass closer are integrated in the full field.
     /// Default 5 a.
-    #[arg(long, allow_hyphen_values = true)]
-    near_radius: Option<f64>,
+    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    near_radius: Option<RawQuantity>,
     /// Near-field integrator tolerance (relative); default 1e-8.
     #[arg(long, allow_hyphen_values = true)]
     tolerance: Option<f64>,
@@ -158,12 +158,17 @@ pub fn summary(cfg: &SplitConfig, r: &SplitResult) -> String {
 
 /// `stir split`.
 pub fn cmd_split(a: SplitArgs) -> Result<()> {
+    let lambda = match (&a.lambda, &a.model.preset) {
+        (Some(l), _) => Some(l.clone()),
+        (None, Some(_)) => None,
+        (None, None) => Some(100.0.into()),
+    };
     let mut raw = a
         .model
-        .raw_scene("split", Some(a.lambda), BcName::Unbounded, None)?;
+        .raw_scene("split", lambda, BcName::Unbounded, None)?;
     raw.effects.far_field = Some(Default::default());
     raw.effects.near_field = Some(RawNearField {
-        radius: a.near_radius,
+        radius: a.near_radius.clone(),
         tolerance: a.tolerance,
     });
     let scene = flags::validate(raw)?;
@@ -176,10 +181,19 @@ pub fn cmd_split(a: SplitArgs) -> Result<()> {
     let r = estimate_split(&cfg)?;
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
-    if a.csv {
-        stir::output::write_csv_to(&mut out, &[SplitRow::new(&cfg, &r)])?;
-    } else {
-        writeln!(out, "{}", summary(&cfg, &r))?;
+    let total = (r.d_total.value, r.d_total.stderr);
+    match (a.csv, scene.units) {
+        (true, None) => stir::output::write_csv_to(&mut out, &[SplitRow::new(&cfg, &r)])?,
+        (true, Some(u)) => {
+            let csv = stir::output::csv_of(&[SplitRow::new(&cfg, &r)])?;
+            out.write_all(&u.split_csv(&[total], &csv)?)?;
+        }
+        (false, units) => {
+            writeln!(out, "{}", summary(&cfg, &r))?;
+            if let Some(u) = units {
+                writeln!(out, "{}", u.split_summary(total.0, total.1))?;
+            }
+        }
     }
     Ok(())
 }
@@ -233,9 +247,17 @@ pub fn run_scene(
             row.beta, row.lambda, row.d_total, row.d_total_stderr, row.d_rr, row.d_entr,
             row.residual, row.residual_stderr, row.wall_s
         );
+        if let Some(u) = scene.units {
+            println!("{}", u.split_summary(row.d_total, row.d_total_stderr));
+        }
         rows.push(row);
     }
-    out.write("split.csv", &stir::output::csv_of(&rows)?)?;
+    let mut csv = stir::output::csv_of(&rows)?;
+    if let Some(u) = scene.units {
+        let totals: Vec<(f64, f64)> = rows.iter().map(|r| (r.d_total, r.d_total_stderr)).collect();
+        csv = u.split_csv(&totals, &csv)?;
+    }
+    out.write("split.csv", &csv)?;
     let mut series = Vec::new();
     for &beta in &m.betas {
         let pts = |f: &dyn Fn(&SplitRow) -> (f64, f64)| -> Vec<(f64, f64, f64)> {

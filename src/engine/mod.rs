@@ -435,11 +435,20 @@ pub fn stage_msd_outputs(
         let path = path.display().to_string();
         move |source| crate::output::OutputError::Io { path, what, source }
     };
-    let msd = result.msd_csv().map_err(io("format msd.csv", out.dir()))?;
-    out.write("msd.csv", &msd)?;
-    let summary = result
+    let mut msd = result.msd_csv().map_err(io("format msd.csv", out.dir()))?;
+    let mut summary = result
         .summary_csv()
         .map_err(io("format summary.csv", out.dir()))?;
+    // A scene with units gains columns in µm and s after the swimmer-unit ones.
+    if let Some(u) = scene.units {
+        msd = u
+            .msd_csv(result, &msd)
+            .map_err(io("format msd.csv", out.dir()))?;
+        summary = u
+            .summary_csv(result, &summary)
+            .map_err(io("format summary.csv", out.dir()))?;
+    }
+    out.write("msd.csv", &msd)?;
     out.write("summary.csv", &summary)?;
     let mut resolved = scene.clone();
     resolved.settings.seed = result.meta.seed;
@@ -494,6 +503,10 @@ pub fn stage_msd_outputs(
             m.tracers,
             result.realizations,
         )],
+    };
+    let plot = match scene.units {
+        Some(u) => u.msd_plot(plot),
+        None => plot,
     };
     let svg = crate::output::msd_svg(&plot).map_err(io("draw msd.svg", out.dir()))?;
     out.write("msd.svg", svg.as_bytes())

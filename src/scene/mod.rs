@@ -5,6 +5,7 @@
 
 pub mod error;
 pub mod parse;
+pub mod presets;
 pub mod raw;
 pub mod validate;
 
@@ -39,6 +40,10 @@ pub struct Scene {
     pub measures: Measures,
     /// `[run] seed, threads`.
     pub settings: RunSettings,
+    /// The physical size of the swimmer units, when the swimmer's radius and speed were given
+    /// with units (or by a preset). Every length and time above is then in swimmer units
+    /// (`a = V = 1`); `None`: the scene's numbers are in its own units, as written.
+    pub units: Option<crate::units::Scale>,
 }
 
 /// The swimmer suspension, resolved from exactly one of `swimmers`, `density`,

@@ -53,12 +53,18 @@ pub struct RawScene {
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSwimmer {
-    /// `radius`: `a` (length), default 1.
+    /// `preset`: an organism whose radius, speed, `β`, run law and tumble law fill every key
+    /// not given (`"e_coli"`, `"c_reinhardtii"`, `"janus_colloid"`; see `scene::presets`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub radius: Option<f64>,
-    /// `speed`: `V` (length/time), default 1.
+    pub preset: Option<String>,
+    /// `radius`: `a` (length), default 1; with a unit (`"1 um"`) it fixes the scene's
+    /// physical length scale.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub speed: Option<f64>,
+    pub radius: Option<RawQuantity>,
+    /// `speed`: `V` (length/time), default 1; with a unit (`"20 um/s"`) it fixes, with the
+    /// radius, the time scale.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub speed: Option<RawQuantity>,
     /// `beta`: `β = κ/(V a²)`, dimensionless, default 2.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub beta: Option<f64>,
@@ -79,7 +85,7 @@ pub struct RawRunLaw {
     /// `length`: run length `λ` (fixed) or mean run length (exponential), length units.
     /// Required for both; an error with `infinite`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub length: Option<f64>,
+    pub length: Option<RawQuantity>,
 }
 
 /// Names accepted by `swimmer.run.law`.
@@ -131,7 +137,7 @@ pub struct RawDomain {
     /// `box`: side `L` of the cube (length); required for periodic/antipodal.
     #[serde(rename = "box")]
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub side: Option<f64>,
+    pub side: Option<RawQuantity>,
 }
 
 /// Names accepted by `domain.bc`.
@@ -153,12 +159,12 @@ pub struct RawSuspension {
     /// `swimmers = N`, an integer ≥ 0; needs a box.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub swimmers: Option<i64>,
-    /// `density = n` (1/length³), ≥ 0.
+    /// `density = n` (1/length³, or `"1e9 /ml"`), ≥ 0.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub density: Option<f64>,
-    /// `volume_fraction = Φ`, in `[0, 0.1]`.
+    pub density: Option<RawQuantity>,
+    /// `volume_fraction = Φ` (or `"1 %"`), in `[0, 0.1]`.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub volume_fraction: Option<f64>,
+    pub volume_fraction: Option<RawQuantity>,
 }
 
 /// `[tracers]`.
@@ -191,7 +197,7 @@ pub struct RawEffects {
 pub struct RawNearField {
     /// `radius`: `R_near` (length), default 5 swimmer radii.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub radius: Option<f64>,
+    pub radius: Option<RawQuantity>,
     /// `tolerance`: the integrator's relative tolerance, default 1e-8.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tolerance: Option<f64>,
@@ -203,19 +209,19 @@ pub struct RawNearField {
 pub struct RawFarField {
     /// `exclusion`: `ε` (length), default the swimmer radius.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub exclusion: Option<f64>,
+    pub exclusion: Option<RawQuantity>,
 }
 
 /// `effects.thermal`.
 #[derive(Debug, Clone, Default, PartialEq, Deserialize, Serialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawThermal {
-    /// `diffusivity`: `D_T` (length²/time). Required.
+    /// `diffusivity`: `D_T` (length²/time, or `"0.2 um^2/s"`). Required.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub diffusivity: Option<f64>,
+    pub diffusivity: Option<RawQuantity>,
     /// `step`: the thermal clock's step `h` (time, > 0); default the mean run time.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub step: Option<f64>,
+    pub step: Option<RawQuantity>,
 }
 
 /// `[measure.*]`: the known measures.
@@ -249,7 +255,7 @@ pub struct RawPdf {
     pub times: Option<RawTimes>,
     /// `exceed`: thresholds `x` (length) of `P(|Δ| > x)`; default a log grid over the data.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub exceed: Option<Vec<f64>>,
+    pub exceed: Option<Vec<RawQuantity>>,
 }
 
 /// `[measure.split]`: the entrainment–reorientation split in open space (needs
@@ -289,7 +295,7 @@ pub struct RawScan {
     pub lambda_over_box: Option<RawTimes>,
     /// `boxes`: box sides `L` (length) for a box sweep.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub boxes: Option<Vec<f64>>,
+    pub boxes: Option<Vec<RawQuantity>>,
     /// `bcs`: conventions for a box sweep (default both).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub bcs: Option<Vec<BcName>>,
@@ -331,16 +337,16 @@ pub enum RawChain {
 pub struct RawMsd {
     /// `duration` (time), ≥ 0. Required.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub duration: Option<f64>,
+    pub duration: Option<RawQuantity>,
     /// `realizations`: independent boxes, ≥ 1, default 1.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub realizations: Option<i64>,
     /// `times`: output times, `{ log = [t1, t2, points] }` or a list.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub times: Option<RawTimes>,
-    /// `fit = [t_min, t_max]`.
+    /// `fit = [t_min, t_max]` (times).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub fit: Option<[f64; 2]>,
+    pub fit: Option<[RawQuantity; 2]>,
     /// `method`: `"events"` (the event engine, default) or `"timestep"` (time stepping,
     /// `crate::timestep`).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -356,23 +362,120 @@ pub struct RawMsd {
 pub struct RawTimestep {
     /// `dt`: the fixed step (time, > 0). Required.
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub dt: Option<f64>,
+    pub dt: Option<RawQuantity>,
 }
 
-/// `measure.msd.times`.
+/// `measure.msd.times` and the other grids: a log spec or a list, whose values may carry units
+/// (`{ log = ["1 s", "10 min", 30] }`).
 #[derive(Debug, Clone, PartialEq)]
 pub enum RawTimes {
     /// `{ log = [from, to, points] }`: `points` log-spaced times from `from` to `to`.
     Log {
         /// First time (> 0).
-        from: f64,
+        from: RawQuantity,
         /// Last time.
-        to: f64,
+        to: RawQuantity,
         /// Number of points (≥ 1).
         points: i64,
     },
     /// `[t1, t2, ...]`.
-    List(Vec<f64>),
+    List(Vec<RawQuantity>),
+}
+
+impl RawTimes {
+    /// A list of plain numbers.
+    pub fn list(v: &[f64]) -> RawTimes {
+        RawTimes::List(v.iter().map(|&x| RawQuantity::Num(x)).collect())
+    }
+
+    /// A log spec of plain numbers.
+    pub fn log(from: f64, to: f64, points: i64) -> RawTimes {
+        RawTimes::Log {
+            from: RawQuantity::Num(from),
+            to: RawQuantity::Num(to),
+            points,
+        }
+    }
+}
+
+/// A value that may carry its unit: a plain number, in the scene's own units (swimmer units
+/// `a`, `a/V` when the swimmer's radius and speed carry units), or a string with a unit,
+/// `"20 um/s"` (see `crate::units`).
+#[derive(Debug, Clone, PartialEq)]
+pub enum RawQuantity {
+    /// A TOML number.
+    Num(f64),
+    /// A TOML string: a number and its unit.
+    Text(String),
+}
+
+impl From<f64> for RawQuantity {
+    fn from(x: f64) -> Self {
+        RawQuantity::Num(x)
+    }
+}
+
+impl RawQuantity {
+    /// The value read from a command-line flag: a plain number if it is one, else a number
+    /// with its unit (`20um/s`), checked in validation.
+    pub fn from_flag(s: &str) -> RawQuantity {
+        match s.trim().parse::<f64>() {
+            Ok(x) => RawQuantity::Num(x),
+            Err(_) => RawQuantity::Text(s.trim().to_string()),
+        }
+    }
+
+    /// The plain number, if it is one.
+    pub fn num(&self) -> Option<f64> {
+        match self {
+            RawQuantity::Num(x) => Some(*x),
+            RawQuantity::Text(_) => None,
+        }
+    }
+}
+
+impl fmt::Display for RawQuantity {
+    /// A number as TOML writes it (`nan`, `1e-7`); a string quoted.
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            RawQuantity::Num(x) => f.write_str(&super::error::fmt_num(*x)),
+            RawQuantity::Text(t) => write!(f, "{t:?}"),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for RawQuantity {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = RawQuantity;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("a number, or a string of a number and its unit")
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<RawQuantity, E> {
+                Ok(RawQuantity::Num(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<RawQuantity, E> {
+                Ok(RawQuantity::Num(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<RawQuantity, E> {
+                Ok(RawQuantity::Num(v as f64))
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<RawQuantity, E> {
+                Ok(RawQuantity::Text(s.to_string()))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+impl Serialize for RawQuantity {
+    fn serialize<S: Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            RawQuantity::Num(x) => s.serialize_f64(*x),
+            RawQuantity::Text(t) => s.serialize_str(t),
+        }
+    }
 }
 
 /// `[run]`.
@@ -423,7 +526,7 @@ impl<'de> Deserialize<'de> for RawTimes {
             }
             fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<RawTimes, A::Error> {
                 let mut v = Vec::new();
-                while let Some(t) = seq.next_element::<f64>()? {
+                while let Some(t) = seq.next_element::<RawQuantity>()? {
                     v.push(t);
                 }
                 Ok(RawTimes::List(v))
@@ -434,7 +537,7 @@ impl<'de> Deserialize<'de> for RawTimes {
                     if key != "log" {
                         return Err(de::Error::unknown_field(&key, &["log"]));
                     }
-                    let (from, to, points) = map.next_value::<(f64, f64, i64)>()?;
+                    let (from, to, points) = map.next_value::<(RawQuantity, RawQuantity, i64)>()?;
                     out = Some(RawTimes::Log { from, to, points });
                 }
                 out.ok_or_else(|| de::Error::missing_field("log"))

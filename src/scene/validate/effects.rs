@@ -4,8 +4,9 @@ use super::Ctx;
 use crate::kernel::near_field::{TOL_MAX, TOL_MIN};
 use crate::scene::error::Num;
 use crate::scene::error::SceneError;
-use crate::scene::raw::{RawEffects, RawFarField, RawNearField, RawThermal};
+use crate::scene::raw::{RawEffects, RawFarField, RawNearField, RawQuantity, RawThermal};
 use crate::scene::{Effects, FarField, NearField, Thermal};
+use crate::units::Kind;
 
 /// `[effects]` → the effects and their settings (`radius` is the far field's default
 /// exclusion).
@@ -19,7 +20,7 @@ pub(super) fn check(c: &Ctx, e: RawEffects, radius: f64) -> Result<Effects, Scen
         (Some(RawFarField { exclusion: Some(x) }), Some(_)) => {
             return Err(c.value(
                 "effects.far_field.exclusion",
-                Num(x).to_string(),
+                x.to_string(),
                 "not allowed with effects.near_field: the near field takes every pair within \
                  near_field.radius (and the body excludes), so the far field needs no exclusion",
             ))
@@ -28,10 +29,13 @@ pub(super) fn check(c: &Ctx, e: RawEffects, radius: f64) -> Result<Effects, Scen
         (Some(_), Some(n)) => Some(FarField {
             exclusion: n.radius,
         }),
-        (Some(f), None) => Some(FarField {
-            exclusion: c
-                .non_negative("effects.far_field.exclusion", f.exclusion.unwrap_or(radius))?,
-        }),
+        (Some(f), None) => {
+            let key = "effects.far_field.exclusion";
+            let q = f.exclusion.unwrap_or(RawQuantity::Num(radius));
+            Some(FarField {
+                exclusion: c.checked(key, &q, Kind::Length, |x| c.non_negative(key, x))?,
+            })
+        }
     };
     let thermal = match e.thermal {
         None => None,
@@ -43,11 +47,12 @@ pub(super) fn check(c: &Ctx, e: RawEffects, radius: f64) -> Result<Effects, Scen
                     "missing required key (thermal diffusivity D_T ≥ 0, length²/time)",
                 )
             })?;
+            let step = "effects.thermal.step";
             Some(Thermal {
-                diffusivity: c.non_negative(key, dt)?,
+                diffusivity: c.checked(key, &dt, Kind::Diffusivity, |x| c.non_negative(key, x))?,
                 step: match t.step {
                     None => None,
-                    Some(h) => Some(c.positive("effects.thermal.step", h)?),
+                    Some(h) => Some(c.checked(step, &h, Kind::Time, |x| c.positive(step, x))?),
                 },
             })
         }
@@ -61,10 +66,11 @@ pub(super) fn check(c: &Ctx, e: RawEffects, radius: f64) -> Result<Effects, Scen
 
 /// `effects.near_field`.
 fn near_field(c: &Ctx, n: RawNearField, radius: f64) -> Result<NearField, SceneError> {
-    let r = c.positive(
-        "effects.near_field.radius",
-        n.radius.unwrap_or(NearField::DEFAULT_RADIUS * radius),
-    )?;
+    let key = "effects.near_field.radius";
+    let q = n
+        .radius
+        .unwrap_or(RawQuantity::Num(NearField::DEFAULT_RADIUS * radius));
+    let r = c.checked(key, &q, Kind::Length, |x| c.positive(key, x))?;
     let key = "effects.near_field.tolerance";
     let tol = n.tolerance.unwrap_or(NearField::DEFAULT_TOLERANCE);
     if !(tol.is_finite() && (TOL_MIN..=TOL_MAX).contains(&tol)) {
@@ -89,15 +95,15 @@ fn near_field(c: &Ctx, n: RawNearField, radius: f64) -> Result<NearField, SceneE
 pub(super) fn raw(e: &Effects) -> RawEffects {
     RawEffects {
         far_field: e.far_field.map(|f| RawFarField {
-            exclusion: e.near_field.is_none().then_some(f.exclusion),
+            exclusion: e.near_field.is_none().then_some(f.exclusion.into()),
         }),
         near_field: e.near_field.map(|n| RawNearField {
-            radius: Some(n.radius),
+            radius: Some(n.radius.into()),
             tolerance: Some(n.tolerance),
         }),
         thermal: e.thermal.map(|t| RawThermal {
-            diffusivity: Some(t.diffusivity),
-            step: t.step,
+            diffusivity: Some(t.diffusivity.into()),
+            step: t.step.map(RawQuantity::Num),
         }),
     }
 }

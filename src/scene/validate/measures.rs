@@ -1,6 +1,7 @@
 //! `[measure.*]`: the fast estimator (`drr`), the event engine (`msd`) and sweeps (`scan`), and
 //! the time and parameter grids they take.
 
+use super::quantity::as_written;
 use super::{
     default_times, log_grid, Ctx, DEFAULT_DRR_MAX_SAMPLES, DEFAULT_DRR_SAMPLES, MAX_CHAIN_LAGS,
     MAX_GRID_POINTS, MAX_REALIZATIONS, MAX_TIMES,
@@ -8,13 +9,15 @@ use super::{
 use crate::domain::Boundary;
 use crate::scene::error::{Num, SceneError};
 use crate::scene::raw::{
-    BcName, RawChain, RawDrr, RawMeasures, RawMsd, RawPdf, RawScan, RawSplit, RawTimes, RawTimestep,
+    BcName, RawChain, RawDrr, RawMeasures, RawMsd, RawPdf, RawQuantity, RawScan, RawSplit,
+    RawTimes, RawTimestep,
 };
 use crate::scene::{
     ChainLength, DrrMeasure, DrrStop, Effects, Measures, MsdMeasure, MsdMethod, PdfMeasure,
     SplitMeasure, Sweep,
 };
 use crate::swimmer::RunLaw;
+use crate::units::Kind;
 
 /// `[measure.drr]` (it needs the far field).
 pub(super) fn drr(
@@ -105,7 +108,9 @@ pub(super) fn msd(
                         "missing required key (simulated time per realization, ≥ 0)",
                     ))
                 }
-                Some(t) => c.non_negative("measure.msd.duration", t)?,
+                Some(t) => c.checked("measure.msd.duration", &t, Kind::Time, |x| {
+                    c.non_negative("measure.msd.duration", x)
+                })?,
             };
             let realizations = c.int(
                 "measure.msd.realizations",
@@ -119,11 +124,13 @@ pub(super) fn msd(
             };
             let fit = match m.fit {
                 None => None,
-                Some([a, b]) => {
+                Some([qa, qb]) => {
+                    let key = "measure.msd.fit";
+                    let (a, b) = (c.qty(key, &qa, Kind::Time)?, c.qty(key, &qb, Kind::Time)?);
                     if !(a.is_finite() && b.is_finite() && 0.0 <= a && a < b && b <= duration) {
                         return Err(c.value(
-                            "measure.msd.fit",
-                            format!("[{}, {}]", Num(a), Num(b)),
+                            key,
+                            format!("[{qa}, {qb}]"),
                             format!(
                                 "must be [t_min, t_max] with 0 ≤ t_min < t_max ≤ duration = {}",
                                 Num(duration)
@@ -172,16 +179,17 @@ fn msd_method(
                 ));
             }
             let key = "measure.msd.timestep.dt";
-            let dt = ts.and_then(|t| t.dt).ok_or_else(|| {
+            let q = ts.and_then(|t| t.dt).ok_or_else(|| {
                 c.rule(
                     key,
                     "missing required key (the time step, > 0, with method = \"timestep\")",
                 )
             })?;
+            let dt = c.qty(key, &q, Kind::Time)?;
             if !(dt.is_finite() && dt > 0.0 && (duration == 0.0 || dt <= duration)) {
                 return Err(c.value(
                     key,
-                    Num(dt).to_string(),
+                    q.to_string(),
                     format!(
                         "must be a time step in (0, duration = {}]",
                         Num(duration.max(f64::MIN_POSITIVE))
@@ -199,15 +207,25 @@ fn msd_method(
 }
 
 impl Ctx<'_> {
-    /// A positive grid, `{ log = [from, to, points] }` or a list of finite numbers > 0.
-    fn grid(&self, key: &str, t: RawTimes) -> Result<Vec<f64>, SceneError> {
+    /// A positive grid, `{ log = [from, to, points] }` or a list of finite numbers > 0, of
+    /// `kind` (`None`: plain numbers only, a ratio).
+    fn grid(&self, key: &str, t: RawTimes, kind: Option<Kind>) -> Result<Vec<f64>, SceneError> {
+        let value = |q: &RawQuantity| match kind {
+            Some(k) => self.qty(key, q, k),
+            None => self.plain(key, q),
+        };
         match t {
-            RawTimes::Log { from, to, points } => {
+            RawTimes::Log {
+                from: qf,
+                to: qt,
+                points,
+            } => {
+                let (from, to) = (value(&qf)?, value(&qt)?);
                 let ok = from.is_finite() && to.is_finite() && 0.0 < from && from <= to;
                 if !ok || !(1..=MAX_GRID_POINTS).contains(&points) {
                     return Err(self.value(
                         key,
-                        format!("{{ log = [{}, {}, {}] }}", Num(from), Num(to), points),
+                        format!("{{ log = [{qf}, {qt}, {points}] }}"),
                         "must be { log = [from, to, points] } with 0 < from ≤ to < ∞ and points in [1, 10000]",
                     ));
                 }
@@ -217,10 +235,12 @@ impl Ctx<'_> {
                 if v.is_empty() || v.len() > MAX_GRID_POINTS as usize {
                     return Err(self.value(key, "[]".into(), "must list 1 to 10000 values"));
                 }
-                for x in &v {
-                    self.positive(key, *x)?;
+                let mut out = Vec::with_capacity(v.len());
+                for q in &v {
+                    let x = value(q)?;
+                    out.push(self.positive(key, x).map_err(|e| as_written(e, q))?);
                 }
-                Ok(v)
+                Ok(out)
             }
         }
     }
@@ -243,7 +263,7 @@ impl Ctx<'_> {
                     ));
                 }
                 Ok(Sweep::Unbounded {
-                    lambdas: self.grid("measure.scan.lambda", l)?,
+                    lambdas: self.grid("measure.scan.lambda", l, Some(Kind::Length))?,
                 })
             }
             (Some(_), Some(_)) => Err(self.rule(
@@ -261,11 +281,11 @@ impl Ctx<'_> {
     fn box_scan(
         &self,
         x: RawTimes,
-        boxes: Option<Vec<f64>>,
+        boxes: Option<Vec<RawQuantity>>,
         bcs: Option<Vec<BcName>>,
         radius: f64,
     ) -> Result<Sweep, SceneError> {
-        let lambda_over_box = self.grid("measure.scan.lambda_over_box", x)?;
+        let lambda_over_box = self.grid("measure.scan.lambda_over_box", x, None)?;
         let boxes = boxes.ok_or_else(|| {
             self.rule(
                 "measure.scan.boxes",
@@ -279,19 +299,25 @@ impl Ctx<'_> {
                 "must list at least one box side",
             ));
         }
-        for &l in &boxes {
-            let l = self.positive("measure.scan.boxes", l)?;
-            if l <= 2.0 * radius {
-                return Err(self.value(
-                    "measure.scan.boxes",
-                    Num(l).to_string(),
-                    format!(
-                        "must be larger than the swimmer diameter 2·radius = {}",
-                        Num(2.0 * radius)
-                    ),
-                ));
-            }
+        let key = "measure.scan.boxes";
+        let mut sides = Vec::with_capacity(boxes.len());
+        for q in &boxes {
+            sides.push(self.checked(key, q, Kind::Length, |l| {
+                let l = self.positive(key, l)?;
+                if l <= 2.0 * radius {
+                    return Err(self.value(
+                        key,
+                        Num(l).to_string(),
+                        format!(
+                            "must be larger than the swimmer diameter 2·radius = {}",
+                            Num(2.0 * radius)
+                        ),
+                    ));
+                }
+                Ok(l)
+            })?);
         }
+        let boxes = sides;
         let names = bcs.unwrap_or_else(|| vec![BcName::Periodic, BcName::Antipodal]);
         let mut bcs = Vec::new();
         for b in names {
@@ -325,8 +351,16 @@ impl Ctx<'_> {
     fn times(&self, t: RawTimes, duration: f64) -> Result<Vec<f64>, SceneError> {
         let key = "measure.msd.times";
         match t {
-            RawTimes::Log { from, to, points } => {
-                let shown = format!("{{ log = [{}, {}, {}] }}", Num(from), Num(to), points);
+            RawTimes::Log {
+                from: qf,
+                to: qt,
+                points,
+            } => {
+                let shown = format!("{{ log = [{qf}, {qt}, {points}] }}");
+                let (from, to) = (
+                    self.qty(key, &qf, Kind::Time)?,
+                    self.qty(key, &qt, Kind::Time)?,
+                );
                 let ok_range = from.is_finite()
                     && to.is_finite()
                     && 0.0 < from
@@ -352,7 +386,8 @@ impl Ctx<'_> {
                 }
                 Ok(log_grid(from, to, points as usize))
             }
-            RawTimes::List(mut v) => {
+            RawTimes::List(raw) => {
+                let mut v = self.qty_list(key, &raw, Kind::Time)?;
                 if v.is_empty() || v.len() > MAX_TIMES {
                     return Err(self.value(
                         key,
@@ -364,13 +399,12 @@ impl Ctx<'_> {
                         format!("must list between 1 and {MAX_TIMES} times"),
                     ));
                 }
-                if let Some(bad) = v
-                    .iter()
-                    .find(|t| !(t.is_finite() && **t >= 0.0 && **t <= duration))
+                if let Some(bad) =
+                    (0..v.len()).find(|&i| !(v[i].is_finite() && v[i] >= 0.0 && v[i] <= duration))
                 {
                     return Err(self.value(
                         key,
-                        format!("[..., {}, ...]", Num(*bad)),
+                        format!("[..., {}, ...]", raw[bad]),
                         format!("every time must be in [0, duration = {}]", Num(duration)),
                     ));
                 }
@@ -403,10 +437,10 @@ pub(super) fn raw(m: &Measures) -> RawMeasures {
         }
     });
     let msd = m.msd.as_ref().map(|m| RawMsd {
-        duration: Some(m.duration),
+        duration: Some(m.duration.into()),
         realizations: Some(m.realizations as i64),
-        times: Some(RawTimes::List(m.times.clone())),
-        fit: m.fit.map(|(a, b)| [a, b]),
+        times: Some(RawTimes::list(&m.times)),
+        fit: m.fit.map(|(a, b)| [a.into(), b.into()]),
         // Written only for time stepping, so event-engine scenes serialize as before.
         method: match m.method {
             MsdMethod::Events => None,
@@ -414,7 +448,9 @@ pub(super) fn raw(m: &Measures) -> RawMeasures {
         },
         timestep: match m.method {
             MsdMethod::Events => None,
-            MsdMethod::Timestep { dt } => Some(RawTimestep { dt: Some(dt) }),
+            MsdMethod::Timestep { dt } => Some(RawTimestep {
+                dt: Some(dt.into()),
+            }),
         },
     });
 
@@ -424,8 +460,8 @@ pub(super) fn raw(m: &Measures) -> RawMeasures {
             boxes,
             bcs,
         } => RawScan {
-            lambda_over_box: Some(RawTimes::List(lambda_over_box.clone())),
-            boxes: Some(boxes.clone()),
+            lambda_over_box: Some(RawTimes::list(lambda_over_box)),
+            boxes: Some(boxes.iter().map(|&l| l.into()).collect()),
             bcs: Some(
                 bcs.iter()
                     .map(|b| match b {
@@ -438,7 +474,7 @@ pub(super) fn raw(m: &Measures) -> RawMeasures {
             lambda: None,
         },
         Sweep::Unbounded { lambdas } => RawScan {
-            lambda: Some(RawTimes::List(lambdas.clone())),
+            lambda: Some(RawTimes::list(lambdas)),
             ..Default::default()
         },
     });
@@ -452,7 +488,7 @@ pub(super) fn raw(m: &Measures) -> RawMeasures {
         };
         RawSplit {
             betas: Some(sp.betas.clone()),
-            lambdas: Some(RawTimes::List(sp.lambdas.clone())),
+            lambdas: Some(RawTimes::list(&sp.lambdas)),
             samples,
             rel_error,
             max_samples,
@@ -463,8 +499,11 @@ pub(super) fn raw(m: &Measures) -> RawMeasures {
         }
     });
     let pdf = m.pdf.as_ref().map(|p| RawPdf {
-        times: Some(RawTimes::List(p.times.clone())),
-        exceed: p.exceed.clone(),
+        times: Some(RawTimes::list(&p.times)),
+        exceed: p
+            .exceed
+            .as_ref()
+            .map(|v| v.iter().map(|&x| x.into()).collect()),
     });
     RawMeasures {
         drr,
@@ -522,22 +561,22 @@ pub(super) fn pdf(
     times.dedup();
     let exceed = match m.exceed {
         None => None,
-        Some(mut v) => {
+        Some(raw) => {
             let (lo, hi) = (PDF_X_MIN * radius, PDF_X_MAX * radius);
-            if v.is_empty() || v.len() > MAX_GRID_POINTS as usize {
+            if raw.is_empty() || raw.len() > MAX_GRID_POINTS as usize {
                 return Err(c.value(
                     "measure.pdf.exceed",
-                    format!("[... {} values]", v.len()),
+                    format!("[... {} values]", raw.len()),
                     format!("must list 1 to {MAX_GRID_POINTS} thresholds"),
                 ));
             }
-            if let Some(bad) = v
-                .iter()
-                .find(|x| !(x.is_finite() && **x >= lo && **x <= hi))
+            let mut v = c.qty_list("measure.pdf.exceed", &raw, Kind::Length)?;
+            if let Some(bad) =
+                (0..v.len()).find(|&i| !(v[i].is_finite() && v[i] >= lo && v[i] <= hi))
             {
                 return Err(c.value(
                     "measure.pdf.exceed",
-                    Num(*bad).to_string(),
+                    raw[bad].to_string(),
                     format!(
                         "every threshold must be a length in [1e-9·radius, 1e6·radius] = [{}, {}]",
                         Num(lo),
@@ -625,7 +664,7 @@ pub(super) fn split(
         }
     }
     let lambdas = match m.lambdas {
-        Some(l) => c.grid("measure.split.lambdas", l)?,
+        Some(l) => c.grid("measure.split.lambdas", l, Some(Kind::Length))?,
         None => vec![run_law.mean()],
     };
     Ok(SplitMeasure {

@@ -15,6 +15,7 @@
 mod derived;
 mod effects;
 mod measures;
+mod quantity;
 mod space;
 mod swimmer;
 
@@ -63,7 +64,10 @@ pub fn density_from_volume_fraction(phi: f64, radius: f64) -> f64 {
 /// `file_label` is what error messages name as the source (a path, or `command line`).
 /// Returns the first error found, in file order (version first).
 pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
-    let c = Ctx { file: file_label };
+    let c = Ctx {
+        file: file_label,
+        scale: None,
+    };
     match raw.version {
         None => {
             return Err(c.rule(
@@ -108,7 +112,9 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
         }
     };
 
-    let (swimmer, run_law, tumble) = swimmer::check(&c, raw.swimmer)?;
+    let (swimmer, run_law, tumble, units) = swimmer::check(&c, raw.swimmer)?;
+    // Every other value with a unit is converted to the swimmer units the radius and speed set.
+    let c = c.with_scale(units);
     let radius = swimmer.radius;
     let (domain, side) = space::domain(&c, raw.domain, radius)?;
     let suspension = space::suspension(&c, raw.suspension, radius, side)?;
@@ -154,6 +160,7 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
             pdf,
         },
         settings,
+        units,
     };
     // Quantities of several keys, and the floating-point range (derived.rs).
     derived::check(&c, &scene, explicit_times)?;
@@ -175,7 +182,10 @@ pub fn override_run(
     threads: Option<i64>,
     file_label: &str,
 ) -> Result<RunSettings, SceneError> {
-    let c = Ctx { file: file_label };
+    let c = Ctx {
+        file: file_label,
+        scale: None,
+    };
     let s = run(&c, &RawRun { seed, threads })?;
     Ok(RunSettings {
         seed: if seed.is_some() {
@@ -191,13 +201,30 @@ pub fn override_run(
     })
 }
 
+/// `q` (under `key` of `file_label`) as a value of `kind` in the swimmer units of a scene of
+/// physical scale `units`, for values read outside a scene (command-line flags such as
+/// `stir pdf --t`); checked like a scene value with a unit.
+pub fn quantity_in(
+    units: Option<crate::units::Scale>,
+    q: &RawQuantity,
+    kind: crate::units::Kind,
+    file_label: &str,
+    key: &str,
+) -> Result<f64, SceneError> {
+    Ctx {
+        file: file_label,
+        scale: units,
+    }
+    .qty(key, q, kind)
+}
+
 /// The inverse of [`validate()`]: `scene` as a fully explicit [`RawScene`] (every default
 /// written out) that validates back to an equal `Scene`.
 pub fn unvalidate(scene: &Scene) -> RawScene {
     RawScene {
         version: Some(i64::from(SCHEMA_VERSION)),
         name: Some(scene.name.clone()),
-        swimmer: swimmer::raw(&scene.swimmer, scene.run_law, scene.tumble),
+        swimmer: swimmer::raw(&scene.swimmer, scene.run_law, scene.tumble, scene.units),
         domain: space::raw_domain(&scene.domain),
         suspension: space::raw_suspension(&scene.suspension, scene.swimmer.radius),
         tracers: RawTracers {
@@ -247,9 +274,11 @@ pub(crate) fn log_grid(from: f64, to: f64, points: usize) -> Vec<f64> {
     v
 }
 
-/// Error builders bound to one file label.
+/// Error builders bound to one file label, and the scene's physical scale (for values with
+/// units; `None` until `[swimmer]` has set it, and in scenes without units).
 pub(super) struct Ctx<'a> {
     file: &'a str,
+    scale: Option<crate::units::Scale>,
 }
 
 impl Ctx<'_> {

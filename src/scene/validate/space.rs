@@ -1,12 +1,14 @@
 //! `[domain]`, `[suspension]` and `[tracers]`: where the swimmers live and how many there are.
 
+use super::quantity::as_written;
 use super::{
     density_from_volume_fraction, preimage, Ctx, MAX_SWIMMERS, MAX_TRACERS, MAX_VOLUME_FRACTION,
 };
 use crate::domain::{Boundary, Domain};
 use crate::scene::error::{Num, SceneError};
-use crate::scene::raw::{BcName, RawDomain, RawSuspension};
+use crate::scene::raw::{BcName, RawDomain, RawQuantity, RawSuspension};
 use crate::scene::{Suspension, SuspensionKey};
+use crate::units::Kind;
 
 /// `[domain]` → the domain and its side (`None` when unbounded).
 pub(super) fn domain(
@@ -14,6 +16,7 @@ pub(super) fn domain(
     d: RawDomain,
     radius: f64,
 ) -> Result<(Domain, Option<f64>), SceneError> {
+    let mut side = None;
     let domain = match (d.bc, d.side) {
         (None, None) | (Some(BcName::Unbounded), None) => Domain::unbounded(),
         (None, Some(_)) => {
@@ -25,7 +28,7 @@ pub(super) fn domain(
         (Some(BcName::Unbounded), Some(l)) => {
             return Err(c.value(
                 "domain.box",
-                Num(l).to_string(),
+                l.to_string(),
                 "not allowed with bc = \"unbounded\" (unbounded space has no box)",
             ))
         }
@@ -35,40 +38,42 @@ pub(super) fn domain(
                 format!("missing required key for bc = \"{}\"", bc.as_str()),
             ))
         }
-        (Some(bc), Some(l)) => {
-            let l = c.length("domain.box", l)?;
-            // Counts and densities use L³.
-            if !(l * l * l).is_finite() {
-                return Err(c.value(
-                    "domain.box",
-                    Num(l).to_string(),
-                    "too large: box³ must be a finite number",
-                ));
-            }
-            if l <= 2.0 * radius {
-                return Err(c.value(
-                    "domain.box",
-                    Num(l).to_string(),
-                    format!(
-                        "must be larger than the swimmer diameter 2·radius = {}",
-                        Num(2.0 * radius)
-                    ),
-                ));
-            }
+        (Some(bc), Some(q)) => {
+            let l = c.checked("domain.box", &q, Kind::Length, |l| box_side(c, l, radius))?;
             let b = match bc {
                 BcName::Periodic => Boundary::Periodic,
                 BcName::Antipodal => Boundary::Antipodal,
                 BcName::Unbounded => unreachable!("matched above"),
             };
+            side = Some(l);
             Domain::new(b, l)
         }
     };
-    let side = match d.bc {
-        Some(BcName::Periodic) | Some(BcName::Antipodal) => d.side,
-        _ => None,
-    };
-
     Ok((domain, side))
+}
+
+/// `domain.box = l`: a length whose cube is finite, larger than the swimmer's diameter.
+fn box_side(c: &Ctx, l: f64, radius: f64) -> Result<f64, SceneError> {
+    let l = c.length("domain.box", l)?;
+    // Counts and densities use L³.
+    if !(l * l * l).is_finite() {
+        return Err(c.value(
+            "domain.box",
+            Num(l).to_string(),
+            "too large: box³ must be a finite number",
+        ));
+    }
+    if l <= 2.0 * radius {
+        return Err(c.value(
+            "domain.box",
+            Num(l).to_string(),
+            format!(
+                "must be larger than the swimmer diameter 2·radius = {}",
+                Num(2.0 * radius)
+            ),
+        ));
+    }
+    Ok(l)
 }
 
 /// `[suspension]` → the number density and, in a box of side `side`, the swimmer count.
@@ -115,22 +120,23 @@ pub(super) fn suspension(
             given: SuspensionKey::Swimmers,
         });
     }
-    let (key, density, given) = match su.density {
-        Some(n) => {
+    let (key, q, density, given) = match su.density {
+        Some(q) => {
             let key = "suspension.density";
-            if !(n.is_finite() && n >= 0.0) {
-                return Err(c.value(key, Num(n).to_string(), "must be a finite number ≥ 0"));
-            }
-            (key, n, SuspensionKey::Density)
+            let n = c.checked(key, &q, Kind::Density, |n| c.non_negative(key, n))?;
+            (key, q, n, SuspensionKey::Density)
         }
-        None => (
-            "suspension.volume_fraction",
-            volume_fraction(c, su.volume_fraction.unwrap_or(f64::NAN), radius)?,
-            SuspensionKey::VolumeFraction,
-        ),
+        None => {
+            let key = "suspension.volume_fraction";
+            let q = su.volume_fraction.unwrap_or(RawQuantity::Num(f64::NAN));
+            let n = c.checked(key, &q, Kind::Fraction, |phi| {
+                volume_fraction(c, phi, radius)
+            })?;
+            (key, q, n, SuspensionKey::VolumeFraction)
+        }
     };
     let swimmers = match side {
-        Some(l) => Some(count_in_box(c, key, density, l)?),
+        Some(l) => Some(count_in_box(c, key, density, l).map_err(|e| as_written(e, &q))?),
         None => None,
     };
     Ok(Suspension {
@@ -197,7 +203,7 @@ pub(super) fn raw_domain(d: &Domain) -> RawDomain {
             Boundary::Periodic => BcName::Periodic,
             Boundary::Antipodal => BcName::Antipodal,
         }),
-        side: d.side(),
+        side: d.side().map(RawQuantity::Num),
     }
 }
 
@@ -211,15 +217,15 @@ pub(super) fn raw_suspension(s: &Suspension, radius: f64) -> RawSuspension {
             ..Default::default()
         },
         SuspensionKey::Density => RawSuspension {
-            density: Some(n),
+            density: Some(n.into()),
             ..Default::default()
         },
         SuspensionKey::VolumeFraction => {
             let guess = n * (4.0 * std::f64::consts::PI / 3.0) * radius.powi(3);
             RawSuspension {
-                volume_fraction: Some(preimage(guess, n, |phi| {
-                    density_from_volume_fraction(phi, radius)
-                })),
+                volume_fraction: Some(
+                    preimage(guess, n, |phi| density_from_volume_fraction(phi, radius)).into(),
+                ),
                 ..Default::default()
             }
         }
