@@ -239,9 +239,14 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
         }
         let r = &run.result;
         stir::engine::stage_msd_outputs(&scene, r, &mut out)?;
-        writeln!(stdout.lock(), "{}", r.summary_text())?;
-        if let Some(u) = scene.units {
-            writeln!(stdout.lock(), "{}", u.msd_summary(r))?;
+        match scene.units {
+            None => writeln!(stdout.lock(), "{}", r.summary_text())?,
+            Some(u) => writeln!(
+                stdout.lock(),
+                "{}\n{}\n",
+                r.summary_text().trim_end(),
+                u.msd_summary(r)
+            )?,
         }
         if let Some(p) = stir::engine::stage_pdf_outputs(&scene, r, &mut out)? {
             writeln!(stdout.lock(), "{}", p.summary_text())?;

@@ -378,12 +378,12 @@ impl Scale {
 }
 
 impl fmt::Display for Scale {
-    /// `a = 1 µm, V = 20 µm/s (a/V = 0.05 s)`.
+    /// `a = 1 µm, V = 20 µm/s, a/V = 0.05 s`.
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         use crate::numfmt::sig;
         write!(
             f,
-            "a = {} µm, V = {} µm/s (a/V = {} s)",
+            "a = {} µm, V = {} µm/s, a/V = {} s",
             sig(self.radius_um, 6),
             sig(self.speed_um_s, 6),
             sig(self.time_unit_s(), 6)
