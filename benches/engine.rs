@@ -67,6 +67,7 @@ fn scene(domain: Domain, n: u64, t: u64, lambda: f64, duration: f64, m: usize, r
             seed: 1,
             threads: 1,
         },
+        units: None,
     }
 }
 

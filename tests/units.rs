@@ -242,11 +242,11 @@ fn inexact_conversions_agree_to_rounding() {
         let f = dir.path().join("drr.csv");
         std::fs::write(&f, &st.stdout).unwrap();
         let um = cell(&f, "d");
-        let phys = std::fs::read_to_string(&f)
-            .unwrap()
-            .contains("d_um2_s")
-            .then(|| num(&f, "d_um2_s"))
-            .unwrap_or(f64::NAN);
+        let phys = if std::fs::read_to_string(&f).unwrap().contains("d_um2_s") {
+            num(&f, "d_um2_s")
+        } else {
+            f64::NAN
+        };
         (um.parse().unwrap(), phys)
     };
     let (d_p, d_um) = run(&[

@@ -113,8 +113,9 @@ fn value_error(flag: &'static str, value: String, rule: &'static str) -> anyhow:
     FlagError::Value { flag, value, rule }.into()
 }
 
-/// The prediction's configuration from the flags, validated (exit code 2 on bad input).
-pub fn config(a: &PdfArgs) -> Result<PdfPredictConfig> {
+/// The prediction's configuration from the flags, validated (exit code 2 on bad input), and the
+/// physical scale when the flags carry units.
+pub fn config(a: &PdfArgs) -> Result<(PdfPredictConfig, Option<stir::units::Scale>)> {
     let model = ModelArgs {
         preset: a.preset.clone(),
         beta: a.beta,
@@ -194,7 +195,7 @@ pub fn config(a: &PdfArgs) -> Result<PdfPredictConfig> {
         _ => DEFAULT_SAMPLES as u64,
     };
     let exclusion = scene.effects.far_field.map_or(0.0, |f| f.exclusion);
-    Ok(PdfPredictConfig {
+    let cfg = PdfPredictConfig {
         swimmer: scene.swimmer,
         run_law: scene.run_law,
         tumble: scene.tumble,
@@ -207,7 +208,8 @@ pub fn config(a: &PdfArgs) -> Result<PdfPredictConfig> {
         thresholds: x_flag,
         seed: scene.settings.seed,
         threads: scene.settings.threads,
-    })
+    };
+    Ok((cfg, scene.units))
 }
 
 /// The exceedance rows of a prediction.
@@ -229,7 +231,7 @@ pub fn rows(p: &PdfPrediction) -> Vec<PdfRow> {
 
 /// `stir pdf`.
 pub fn cmd_pdf(a: PdfArgs) -> Result<()> {
-    let cfg = config(&a)?;
+    let (cfg, units) = config(&a)?;
     let work = stir::cost::estimate_pdf_predict(&cfg);
     super::gate(&work, a.force, "command line")?;
     super::announce(&work, a.csv);
@@ -286,6 +288,12 @@ pub fn cmd_pdf(a: PdfArgs) -> Result<()> {
         cfg.exclusion,
         cfg.horizon
     )?;
+    if let Some(u) = units {
+        writeln!(
+            out,
+            "  (swimmer units: lengths, x and σ_x in a, times in a/V, n in 1/a³; {u})"
+        )?;
+    }
     for tp in &p.times {
         writeln!(
             out,
