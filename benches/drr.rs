@@ -4,12 +4,14 @@
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
 use stir::domain::Domain;
+use stir::driver::Exec;
 use stir::estimate::drr::{estimate_drr, DrrConfig};
+use stir::model::Model;
 use stir::scene::{ChainLength, DrrStop};
 use stir::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
 
 fn config(domain: Domain, lambda: f64, lags: u32) -> DrrConfig {
-    DrrConfig {
+    let model = Model {
         swimmer: SwimmerParams {
             radius: 1.0,
             speed: 1.0,
@@ -20,11 +22,17 @@ fn config(domain: Domain, lambda: f64, lags: u32) -> DrrConfig {
         domain,
         density: 1e-6,
         exclusion: 1.0,
-        stop: DrrStop::Samples(1 << 20),
-        chain: ChainLength::Lags(lags),
+    };
+    let exec = Exec {
         seed: 1,
         threads: 0,
-    }
+    };
+    DrrConfig::new(
+        model,
+        DrrStop::Samples(1 << 20),
+        ChainLength::Lags(lags),
+        exec,
+    )
 }
 
 fn bench(c: &mut Criterion) {

@@ -317,8 +317,8 @@ pub const SPLIT_RUN_WEIGHT: f64 = 20.0;
 /// Work of the entrainment–reorientation split: `points` points of `cfg`'s chains (each
 /// `chain_runs(split_lags)` runs, weighted [`SPLIT_RUN_WEIGHT`]).
 pub fn estimate_split(cfg: &crate::estimate::split::SplitConfig, points: usize) -> WorkEstimate {
-    let chains = drr_samples(&cfg.base) * points as f64;
-    let runs = chain_runs(crate::estimate::split::split_lags(&cfg.base)) as f64;
+    let chains = stop_samples(&cfg.stop) * points as f64;
+    let runs = chain_runs(crate::estimate::split::split_lags(cfg)) as f64;
     WorkEstimate {
         samples: chains,
         sampled_runs: chains * runs * SPLIT_RUN_WEIGHT,
@@ -340,7 +340,12 @@ pub fn extra_pieces(domain: &Domain, s: f64) -> f64 {
 /// expected `(DRR_SPREAD/r)²` rounded up to the estimator's rounds and capped by
 /// `max_samples`.
 pub fn drr_samples(cfg: &DrrConfig) -> f64 {
-    match cfg.stop {
+    stop_samples(&cfg.stop)
+}
+
+/// Samples a fast estimate with stopping rule `stop` draws (see [`drr_samples`]).
+pub fn stop_samples(stop: &DrrStop) -> f64 {
+    match *stop {
         DrrStop::Samples(n) => n as f64,
         DrrStop::RelError {
             target,
@@ -360,7 +365,13 @@ pub fn drr_samples(cfg: &DrrConfig) -> f64 {
 
 /// Blocks of [`BLOCK`] samples the fast estimator runs for `cfg` (the progress total).
 pub fn drr_blocks(cfg: &DrrConfig) -> u64 {
-    let b = (drr_samples(cfg) / BLOCK as f64).ceil();
+    stop_blocks(&cfg.stop)
+}
+
+/// Blocks of [`BLOCK`] samples a fast estimate (or a point of the split) with stopping rule
+/// `stop` runs (see [`drr_blocks`]).
+pub fn stop_blocks(stop: &DrrStop) -> u64 {
+    let b = (stop_samples(stop) / BLOCK as f64).ceil();
     if b.is_finite() && b < u64::MAX as f64 {
         (b as u64).max(1)
     } else {
@@ -383,7 +394,7 @@ pub fn estimate_drr(cfg: &DrrConfig) -> WorkEstimate {
     WorkEstimate {
         samples,
         sampled_runs: runs,
-        folded_pieces: runs * extra_pieces(&cfg.domain, cfg.run_law.mean()),
+        folded_pieces: runs * extra_pieces(&cfg.model.domain, cfg.model.run_law.mean()),
         drr_points: 1.0,
         // Per-block lag tallies of one round (at most half the blocks), 32 bytes each.
         memory_bytes: drr_blocks(cfg) as f64 * 0.5 * (cfg.lags() as f64 + 1.0) * 32.0,
@@ -395,18 +406,18 @@ pub fn estimate_drr(cfg: &DrrConfig) -> WorkEstimate {
 /// (rounded up to blocks, plus the pilot) with about `V t/λ̄ + 1` runs each, evaluated on
 /// about [`crate::estimate::pdf::EXPECTED_Q_POINTS`] points of `q`.
 pub fn estimate_pdf_predict(cfg: &crate::estimate::pdf::PdfPredictConfig) -> WorkEstimate {
-    use crate::estimate::pdf::{BLOCK, EXPECTED_Q_POINTS, GROUPS, PILOT_BLOCKS};
-    let per_time = (cfg.samples.div_ceil(BLOCK).max(2) + PILOT_BLOCKS) as f64 * BLOCK as f64;
+    use crate::estimate::pdf::{blocks_per_time, BLOCK, EXPECTED_Q_POINTS, GROUPS, PILOT_BLOCKS};
+    let per_time = (blocks_per_time(cfg) + PILOT_BLOCKS) as f64 * BLOCK as f64;
     let mut e = WorkEstimate {
-        samples: per_time * cfg.times.len() as f64,
+        samples: per_time * cfg.params.times.len() as f64,
         memory_bytes: GROUPS as f64 * EXPECTED_Q_POINTS * 24.0,
         ..Default::default()
     };
-    let lam = cfg.run_law.mean();
-    for &t in &cfg.times {
-        let runs = per_time * (cfg.swimmer.speed * t / lam + 1.0);
+    let (m, lam) = (&cfg.model, cfg.model.run_law.mean());
+    for &t in &cfg.params.times {
+        let runs = per_time * (m.swimmer.speed * t / lam + 1.0);
         e.sampled_runs += runs;
-        e.folded_pieces += runs * extra_pieces(&cfg.domain, lam.min(cfg.swimmer.speed * t));
+        e.folded_pieces += runs * extra_pieces(&m.domain, lam.min(m.swimmer.speed * t));
         e.pdf_q_evaluations += per_time * EXPECTED_Q_POINTS;
     }
     e

@@ -22,12 +22,15 @@
 
 pub mod cost;
 pub mod domain;
+pub mod driver;
 pub mod effects;
 pub mod engine;
 pub mod estimate;
+pub mod grid;
 pub mod interrupt;
 pub mod kernel;
 pub mod measure;
+pub mod model;
 pub mod numfmt;
 pub mod ops;
 pub mod output;

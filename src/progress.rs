@@ -9,6 +9,9 @@
 //!
 //! The interval of the lines can be set with the environment variable [`INTERVAL_ENV`]
 //! (seconds), for logs that want them more often and for tests.
+//!
+//! A [`Progress`] is the binary's implementation of the driver's callbacks
+//! ([`crate::driver::Progress`]); the library itself reports only through those.
 
 use std::io::{self, IsTerminal, Write};
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -200,6 +203,22 @@ impl Progress {
 impl Drop for Progress {
     fn drop(&mut self) {
         self.stop(false);
+    }
+}
+
+/// The driver's callbacks, drawn as this report.
+impl crate::driver::Progress for Progress {
+    fn advance(&self, units: u64) {
+        self.inc(units);
+    }
+    fn expect(&self, total: u64) {
+        self.set_total(total);
+    }
+    fn note(&self, message: String) {
+        self.set_message(message);
+    }
+    fn context(&self, context: String) {
+        self.set_context(context);
     }
 }
 

@@ -5,8 +5,10 @@ use nalgebra::Vector3;
 use rand::RngExt;
 use serde::Deserialize;
 use stir::domain::Domain;
+use stir::driver::Exec;
 use stir::estimate::drr::{estimate_drr, DrrConfig, DrrResult};
 use stir::kernel::quadrature::{integrate, QuadOptions};
+use stir::model::Model;
 use stir::rng::{stream, Purpose};
 use stir::run::run_effect;
 use stir::scene::{ChainLength, DrrStop};
@@ -31,7 +33,7 @@ fn reference() -> Reference {
 }
 
 fn config(domain: Domain, lambda: f64, exclusion: f64, samples: u64, seed: u64) -> DrrConfig {
-    DrrConfig {
+    let model = Model {
         swimmer: SwimmerParams {
             radius: 1.0,
             speed: 1.0,
@@ -42,11 +44,9 @@ fn config(domain: Domain, lambda: f64, exclusion: f64, samples: u64, seed: u64) 
         domain,
         density: 1e-6,
         exclusion,
-        stop: DrrStop::Samples(samples),
-        chain: ChainLength::Lags(0),
-        seed,
-        threads: 0,
-    }
+    };
+    let exec = Exec { seed, threads: 0 };
+    DrrConfig::new(model, DrrStop::Samples(samples), ChainLength::Lags(0), exec)
 }
 
 fn z(r: &DrrResult, exact: f64) -> f64 {
@@ -79,7 +79,7 @@ fn bulk_ratio_is_one_in_open_space_without_exclusion() {
 fn exponential_runs_give_the_same_bulk_ratio() {
     let re = reference();
     let mut c = config(Domain::unbounded(), 50.0, 0.0, 4_000_000, 12);
-    c.run_law = RunLaw::Exponential(50.0);
+    c.model.run_law = RunLaw::Exponential(50.0);
     let r = estimate_drr(&c).unwrap();
     assert!(z(&r, re.bulk_ratio).abs() < re.z_max, "{r:?}");
 }
@@ -97,7 +97,7 @@ fn error_bars_cover_the_exact_value_95_percent_of_the_time() {
             re.coverage_samples,
             1000 + seed,
         );
-        c.threads = 1;
+        c.exec.threads = 1;
         let r = estimate_drr(&c).unwrap();
         if (r.ratio.value - re.bulk_ratio).abs() <= t * r.ratio.stderr {
             covered += 1;
@@ -242,7 +242,7 @@ fn correlated_tumbles_change_the_long_time_value() {
         TumbleLaw::FixedAngle(60f64.to_radians()),
     ] {
         let mut c = config(Domain::unbounded(), 20.0, 1.0, 200_000, 42);
-        c.tumble = tumble;
+        c.model.tumble = tumble;
         c.chain = ChainLength::Auto;
         let r = estimate_drr(&c).unwrap();
         let zc = r.correlation_ratio.value / r.correlation_ratio.stderr;
@@ -435,7 +435,7 @@ fn hard_cases_are_finite() {
     assert_eq!(one.samples, 1);
     // β = 0: no dipole, D = 0 exactly.
     let mut c = config(Domain::unbounded(), 10.0, 1.0, 10_000, 67);
-    c.swimmer.beta = 0.0;
+    c.model.swimmer.beta = 0.0;
     let r = estimate_drr(&c).unwrap();
     assert_finite(&r);
     assert_eq!(r.d.value, 0.0);
@@ -446,8 +446,8 @@ fn same_output_on_one_and_two_threads() {
     let mut a = config(Domain::periodic(100.0), 80.0, 1.0, 100_000, 71);
     a.chain = ChainLength::Lags(3);
     let mut b = a.clone();
-    a.threads = 1;
-    b.threads = 2;
+    a.exec.threads = 1;
+    b.exec.threads = 2;
     let (ra, rb) = (estimate_drr(&a).unwrap(), estimate_drr(&b).unwrap());
     assert_eq!(ra.d, rb.d);
     assert_eq!(ra.single_run_ratio, rb.single_run_ratio);

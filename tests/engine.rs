@@ -5,8 +5,10 @@
 //! comparisons of two estimates), with fixed seeds.
 
 use stir::domain::Domain;
+use stir::driver::Exec;
 use stir::engine::{run_msd, write_msd_outputs, EngineError, MsdResult};
 use stir::estimate::drr::{estimate_drr, DrrConfig};
+use stir::model::Model;
 use stir::scene::{
     ChainLength, DrrStop, Effects, FarField, Measures, MsdMeasure, RunSettings, Scene, Suspension,
     SuspensionKey, Thermal,
@@ -83,18 +85,12 @@ fn ratio(r: &MsdResult) -> (f64, f64) {
 
 /// The fast estimator's long-time `D/D_bulk` for the same swimmers, box and exclusion.
 fn fast_ratio(s: &Scene, samples: u64) -> (f64, f64) {
-    let cfg = DrrConfig {
-        swimmer: s.swimmer,
-        run_law: s.run_law,
-        tumble: s.tumble,
-        domain: s.domain,
-        density: s.suspension.density,
-        exclusion: s.effects.far_field.unwrap().exclusion,
-        stop: DrrStop::Samples(samples),
-        chain: ChainLength::Auto,
+    let exec = Exec {
         seed: 11,
         threads: 0,
     };
+    let stop = DrrStop::Samples(samples);
+    let cfg = DrrConfig::new(Model::from_scene(s), stop, ChainLength::Auto, exec);
     let d = estimate_drr(&cfg).unwrap();
     (d.ratio.value, d.ratio.stderr)
 }
@@ -197,18 +193,15 @@ fn agrees_with_fast_estimator_for_correlated_tumbles() {
     c.swimmer.beta = 0.02;
     let eng = run_msd(&c, 6, 0, true).expect("engine runs");
     let (re, se) = ratio(&eng);
-    let cfg = DrrConfig {
-        swimmer: c.swimmer,
-        run_law: c.run_law,
-        tumble: c.tumble,
-        domain: c.domain,
-        density: c.suspension.density,
+    let model = Model {
         exclusion: 1.0,
-        stop: DrrStop::Samples(1 << 18),
-        chain: ChainLength::Auto,
+        ..Model::from_scene(&c)
+    };
+    let exec = Exec {
         seed: 12,
         threads: 0,
     };
+    let cfg = DrrConfig::new(model, DrrStop::Samples(1 << 18), ChainLength::Auto, exec);
     let single = estimate_drr(&cfg).unwrap().single_run_ratio;
     eprintln!(
         "correlated tumbles: engine {re:.4} ± {se:.4}, single-run {:.4} ± {:.4}",

@@ -13,11 +13,13 @@
 use std::sync::OnceLock;
 
 use stir::domain::Domain;
+use stir::driver::Exec;
 use stir::engine::{pdf_options, run_msd};
 use stir::estimate::drr::{estimate_drr, DrrConfig};
-use stir::estimate::pdf::{predict, PdfPredictConfig};
+use stir::estimate::pdf::{predict, PdfPredictConfig, PdfPredictParams};
 use stir::estimate::pdf_invert::si;
 use stir::measure::pdf_stats::PdfResult;
+use stir::model::Model;
 use stir::scene::{parse_str, ChainLength, DrrStop};
 use stir::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
 
@@ -66,18 +68,24 @@ fn base(
 ) -> PdfPredictConfig {
     let horizon = times.iter().copied().fold(0.0, f64::max);
     PdfPredictConfig {
-        swimmer: swimmer(),
-        run_law,
-        tumble: TumbleLaw::Uniform,
-        domain,
-        density,
-        exclusion: eps,
-        times,
-        horizon,
-        samples: 20_000,
-        thresholds: None,
-        seed: 1,
-        threads: 0,
+        model: Model {
+            swimmer: swimmer(),
+            run_law,
+            tumble: TumbleLaw::Uniform,
+            domain,
+            density,
+            exclusion: eps,
+        },
+        params: PdfPredictParams {
+            times,
+            horizon,
+            samples: 20_000,
+            thresholds: None,
+        },
+        exec: Exec {
+            seed: 1,
+            threads: 0,
+        },
     }
 }
 
@@ -125,9 +133,9 @@ fn prediction_agrees_with_the_engine_in_its_box_at_two_times() {
         num("engine", "exclusion"),
         t.clone(),
     );
-    cfg.samples = num("engine", "samples") as u64;
-    cfg.seed = num("engine", "predict_seed") as u64;
-    cfg.thresholds = Some(xs.clone());
+    cfg.params.samples = num("engine", "samples") as u64;
+    cfg.exec.seed = num("engine", "predict_seed") as u64;
+    cfg.params.thresholds = Some(xs.clone());
     let p = predict(&cfg).expect("prediction");
     eprintln!(
         "engine {:.2} s ({} realizations × {} tracers); prediction {:.2} s, {:.3e} samples/s",
@@ -183,26 +191,20 @@ fn variance_grows_as_two_d_t_with_the_fast_estimators_d() {
         0.0,
         vec![t1, t2],
     );
-    cfg.samples = num("gaussian", "samples") as u64;
-    cfg.thresholds = Some(vec![1.0]);
+    cfg.params.samples = num("gaussian", "samples") as u64;
+    cfg.params.thresholds = Some(vec![1.0]);
     let p = predict(&cfg).expect("prediction");
     let (v1, v2) = (p.times[0].var_x, p.times[1].var_x);
     let slope = (v2.value - v1.value) / (2.0 * (t2 - t1));
     let slope_se = (v1.stderr.powi(2) + v2.stderr.powi(2)).sqrt() / (2.0 * (t2 - t1));
-    let d = estimate_drr(&DrrConfig {
-        swimmer: swimmer(),
-        run_law: RunLaw::Exponential(lambda),
-        tumble: TumbleLaw::Uniform,
-        domain: Domain::unbounded(),
-        density,
-        exclusion: 0.0,
-        stop: DrrStop::Samples(num("gaussian", "drr_samples") as u64),
-        chain: ChainLength::Auto,
+    let stop = DrrStop::Samples(num("gaussian", "drr_samples") as u64);
+    let exec = Exec {
         seed: 2,
         threads: 0,
-    })
-    .expect("drr")
-    .d;
+    };
+    let d = estimate_drr(&DrrConfig::new(cfg.model, stop, ChainLength::Auto, exec))
+        .expect("drr")
+        .d;
     let z = (slope - d.value) / (slope_se.powi(2) + d.stderr.powi(2)).sqrt();
     eprintln!(
         "σ_x²: {:.5e} ± {:.1e} at t = {t1}, {:.5e} ± {:.1e} at t = {t2}; slope/2 = {slope:.5e} ± {slope_se:.1e}, D = {:.5e} ± {:.1e} ({z:+.2}σ); {:.2} s",
@@ -246,7 +248,7 @@ fn prediction_is_identical_on_one_and_two_threads() {
             0.1,
             vec![10.0, 100.0],
         );
-        c.threads = threads;
+        c.exec.threads = threads;
         predict(&c).expect("prediction").times
     };
     assert_eq!(mk(1), mk(2));

@@ -6,19 +6,20 @@
 use std::f64::consts::PI;
 
 use stir::domain::Domain;
-use stir::estimate::drr::DrrConfig;
+use stir::driver::Exec;
 use stir::estimate::split::{
     entrainment, entrainment_by_sampling, estimate_split, EntrainmentSettings, SplitConfig,
     SplitResult,
 };
 use stir::kernel::squirmer::Squirmer;
+use stir::model::Model;
 use stir::scene::{ChainLength, DrrStop};
 use stir::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
 
 /// A split of `β` with `run_law`, `samples` chains, `R_near = near` (radius 1, speed 1).
 fn config(beta: f64, run_law: RunLaw, samples: u64, near: f64, seed: u64) -> SplitConfig {
     SplitConfig {
-        base: DrrConfig {
+        model: Model {
             swimmer: SwimmerParams {
                 radius: 1.0,
                 speed: 1.0,
@@ -29,14 +30,13 @@ fn config(beta: f64, run_law: RunLaw, samples: u64, near: f64, seed: u64) -> Spl
             domain: Domain::unbounded(),
             density: 1e-6,
             exclusion: 0.0,
-            stop: DrrStop::Samples(samples),
-            chain: ChainLength::Auto,
-            seed,
-            threads: 0,
         },
+        stop: DrrStop::Samples(samples),
+        chain: ChainLength::Auto,
         near_radius: near,
         tolerance: 1e-8,
         entrainment: EntrainmentSettings::default_for(1.0),
+        exec: Exec { seed, threads: 0 },
     }
 }
 

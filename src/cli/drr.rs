@@ -7,8 +7,8 @@ use anyhow::{Context, Result};
 use clap::Args;
 
 use stir::cost;
-use stir::estimate::drr::{estimate_drr_with, DrrConfig, DrrError, DrrResult};
-use stir::estimate::scan::{run_sweep_with, DrrRow, Sweep};
+use stir::estimate::drr::{estimate_drr_on, DrrConfig, DrrError, DrrResult};
+use stir::estimate::scan::{DrrRow, Sweep};
 use stir::numfmt::sig;
 use stir::output::OutputSet;
 use stir::progress::Progress;
@@ -80,7 +80,8 @@ pub struct ScanArgs {
     /// Number of log-spaced points.
     #[arg(long, default_value_t = 13, value_parser = parse_count, allow_hyphen_values = true)]
     points: i64,
-    /// Output directory for scan.csv and scan.svg.
+    /// Output directory for scan.csv, scan.svg and a journal of the blocks (for --resume,
+    /// --shard and `stir merge`).
     #[arg(long, default_value = "out/scan")]
     out: PathBuf,
     /// No progress report and no work estimate on standard error.
@@ -89,6 +90,13 @@ pub struct ScanArgs {
     /// Start even when the estimated work is beyond the limit (see `stir::cost`).
     #[arg(long)]
     force: bool,
+    /// Continue the scan journaled in --out (a journal of another scan is refused).
+    #[arg(long)]
+    resume: bool,
+    /// Run only shard I of N of the blocks of all points (needs --samples: a --rel-error
+    /// target cannot be split); combine the shards' folders with `stir merge`.
+    #[arg(long, value_parser = super::run::parse_shard)]
+    shard: Option<stir::ops::Shard>,
 }
 
 /// The estimator's configuration of a scene built from flags: straight swimmers are the
@@ -123,7 +131,9 @@ pub fn cmd_drr(a: DrrArgs) -> Result<()> {
     }
     super::announce(&estimate, a.quiet);
     let progress = Progress::new("drr", "blocks", cost::drr_blocks(&cfg), a.quiet);
-    let r = estimate_drr_with(&cfg, &progress)?;
+    let d = stir::driver::Driver::new(cfg.exec.threads)?.progress(&progress);
+    d.expect(cost::drr_blocks(&cfg));
+    let r = estimate_drr_on(&cfg, &d, 0);
     progress.finish();
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
@@ -144,33 +154,17 @@ fn drr_journaled(
     estimate: &cost::WorkEstimate,
     dir: &std::path::Path,
 ) -> Result<()> {
-    let opts = stir::ops::JournalOptions {
-        seed: cfg.seed,
-        threads: cfg.threads,
-        quiet: a.quiet,
-        resume: a.resume,
-        shard: a.shard,
-    };
+    let opts = super::run::journal_options(scene, a.quiet, a.resume, a.shard);
     stir::ops::block_header(scene, cfg, &opts)?;
     let mut out = OutputSet::open(dir)?;
     super::announce(estimate, a.quiet);
-    if let Err(e) = stir::interrupt::install() {
-        eprintln!("stir: warning: cannot catch SIGINT/SIGTERM: {e}");
-    }
-    let label = match a.shard {
-        Some(s) => format!("drr [shard {s}]"),
-        None => "drr".to_string(),
-    };
+    super::run::catch_signals();
+    let label = super::run::shard_label("drr", a.shard);
     let progress = Progress::new(&label, "blocks", cost::drr_blocks(cfg), a.quiet);
     let file = stir::ops::journal::JOURNAL_FILE;
     let run = stir::ops::run_blocks_journaled(scene, cfg, (out.dir(), file), &opts, &progress)?;
     progress.finish();
-    if let Some(why) = &run.dropped {
-        eprintln!("stir: the journal's last record was dropped and is redone: {why}");
-    }
-    if run.resumed > 0 && !a.quiet {
-        eprintln!("stir: resuming: {} blocks from the journal", run.resumed);
-    }
+    super::run::report_journal(&run, "blocks", a.quiet);
     if run.interrupted {
         // The estimate of the blocks done so far is not a result: nothing is written but the
         // journal (dropping `out` keeps the previous set).
@@ -186,7 +180,7 @@ fn drr_journaled(
     out.write("drr.csv", &csv)?;
     let toml = stir::scene::to_toml(scene, env!("CARGO_PKG_VERSION"));
     out.write("scene.toml", toml.as_bytes())?;
-    out.commit(&stir::output::manifest(&scene.name, cfg.seed, &toml))?;
+    out.commit(&stir::output::manifest(&scene.name, cfg.exec.seed, &toml))?;
     let stdout = std::io::stdout();
     let mut o = stdout.lock();
     if a.csv {
@@ -251,20 +245,31 @@ pub fn cmd_scan(a: ScanArgs) -> Result<()> {
     let base = config(&scene)?;
     let estimate = cost::estimate_sweep(&base, sweep);
     super::gate(&estimate, a.force, "command line")?;
+    let opts = super::run::journal_options(&scene, a.quiet, a.resume, a.shard);
+    stir::ops::scan_header(&scene, &base, sweep, &opts)?;
     let mut out = OutputSet::open(&a.out)?;
     super::announce(&estimate, a.quiet);
-    let progress = Progress::new("scan", "blocks", cost::sweep_blocks(&base, sweep), a.quiet);
-    let results = run_sweep_with(&base, sweep, &progress)?;
+    super::run::catch_signals();
+    let label = super::run::shard_label("scan", a.shard);
+    let progress = Progress::new(&label, "blocks", cost::sweep_blocks(&base, sweep), a.quiet);
+    let file = (out.dir(), stir::ops::journal::JOURNAL_FILE);
+    let run = stir::ops::run_scan_journaled(&scene, (&base, sweep), file, &opts, &progress)?;
     progress.finish();
-    stage_scan(&mut out, sweep, &results)?;
-    let toml = stir::scene::to_toml(&scene, env!("CARGO_PKG_VERSION"));
-    out.write("scene.toml", toml.as_bytes())?;
-    out.commit(&stir::output::manifest(
-        &scene.name,
-        scene.settings.seed,
-        &toml,
-    ))?;
-    print_sweep(&results);
+    super::run::report_journal(&run, "blocks", a.quiet);
+    if run.interrupted {
+        return Err(super::run::interrupted_estimate(&a.out).into());
+    }
+    if let Some(s) = a.shard {
+        super::run::commit_with_scene(out, &scene)?;
+        println!(
+            "shard {s} of the scan in {}: merge the shards' folders with `stir merge`",
+            a.out.display()
+        );
+        return Ok(());
+    }
+    stage_scan(&mut out, sweep, &run.result)?;
+    super::run::commit_with_scene(out, &scene)?;
+    print_sweep(&run.result);
     println!(
         "wrote {}/scan.csv and {}/scan.svg",
         a.out.display(),
@@ -329,20 +334,21 @@ pub fn drr_summary(cfg: &DrrConfig, r: &DrrResult) -> String {
         }
     };
     let mut s = String::new();
-    let dom = match cfg.domain.side() {
-        Some(l) => format!("{} box L = {}", cfg.domain.boundary().name(), sig(l, 6)),
+    let m = &cfg.model;
+    let dom = match m.domain.side() {
+        Some(l) => format!("{} box L = {}", m.domain.boundary().name(), sig(l, 6)),
         None => "unbounded".to_string(),
     };
     s += &format!(
         "D_rr: {dom}, λ = {} ({} runs), tumble {}, β = {}, a = {}, V = {}, n = {:.4e}, ε = {}\n",
-        sig(cfg.run_law.mean(), 6),
-        cfg.run_law.name(),
-        cfg.tumble.label(),
-        sig(cfg.swimmer.beta, 6),
-        sig(cfg.swimmer.radius, 6),
-        sig(cfg.swimmer.speed, 6),
-        cfg.density,
-        sig(cfg.exclusion, 6)
+        sig(m.run_law.mean(), 6),
+        m.run_law.name(),
+        m.tumble.label(),
+        sig(m.swimmer.beta, 6),
+        sig(m.swimmer.radius, 6),
+        sig(m.swimmer.speed, 6),
+        m.density,
+        sig(m.exclusion, 6)
     );
     s += &format!(
         "  D/D_bulk (long-time)   = {:.6} ± {}\n",
@@ -393,14 +399,15 @@ pub fn drr_summary(cfg: &DrrConfig, r: &DrrResult) -> String {
 /// One line per sweep point.
 pub fn print_sweep(results: &[(DrrConfig, DrrResult)]) {
     for (c, r) in results {
+        let m = &c.model;
         println!(
             "{:>9} L = {:>7}  λ = {:>10}  D/D_bulk = {:.5} ± {:.1e}  (single run {:.5})  {:.2} s",
-            c.domain.boundary().name(),
-            c.domain
+            m.domain.boundary().name(),
+            m.domain
                 .side()
                 .map(|l| sig(l, 6))
                 .unwrap_or_else(|| "∞".into()),
-            sig(c.run_law.mean(), 5),
+            sig(m.run_law.mean(), 5),
             r.ratio.value,
             r.ratio.stderr,
             r.single_run_ratio.value,
@@ -421,10 +428,11 @@ pub fn stage_scan(
     // the curves of different L stay visible where they coincide.
     let mut groups: Vec<(&'static str, Option<f64>, Vec<stir::output::Point>)> = Vec::new();
     for (c, r) in results {
-        let key = (c.domain.boundary().name(), c.domain.side());
-        let x = match (sweep, c.domain.side()) {
-            (Sweep::Boxes { .. }, Some(l)) => c.run_law.mean() / l,
-            _ => c.run_law.mean() / c.swimmer.radius,
+        let m = &c.model;
+        let key = (m.domain.boundary().name(), m.domain.side());
+        let x = match (sweep, m.domain.side()) {
+            (Sweep::Boxes { .. }, Some(l)) => m.run_law.mean() / l,
+            _ => m.run_law.mean() / m.swimmer.radius,
         };
         let e = if r.ratio.stderr.is_finite() {
             r.ratio.stderr
@@ -497,18 +505,21 @@ pub fn stage_scan(
         .collect();
     let mut caption = Vec::new();
     if let Some((c, _)) = results.first() {
+        let m = &c.model;
         caption.push(format!(
             "Fast D_rr estimator: β = {}, a = {}, V = {}, n = {:e}, exclusion ε = {}; {} runs, {} tumbles.",
-            c.swimmer.beta,
-            c.swimmer.radius,
-            c.swimmer.speed,
-            c.density,
-            c.exclusion,
-            c.run_law.name(),
-            c.tumble.label()
+            m.swimmer.beta,
+            m.swimmer.radius,
+            m.swimmer.speed,
+            m.density,
+            m.exclusion,
+            m.run_law.name(),
+            m.tumble.label()
         ));
     }
-    let exclusion = results.first().is_some_and(|(c, _)| c.exclusion > 0.0);
+    let exclusion = results
+        .first()
+        .is_some_and(|(c, _)| c.model.exclusion > 0.0);
     if collapse {
         caption.push(format!(
             "The curves of L = {} coincide within 3σ at every λ/L, for each convention: they \

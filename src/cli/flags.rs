@@ -134,13 +134,6 @@ pub enum FlagError {
         /// What was given.
         value: String,
     },
-    /// `--shard` with measures that cannot be split.
-    #[error(
-        "{0}: --shard splits the event engine's realizations, and the scene asks for more than \
-         [measure.msd] ([measure.drr], [measure.scan] or [measure.split] run whole); run a \
-         scene with [measure.msd] alone"
-    )]
-    ShardMeasures(String),
     /// `--from` is not a finite number > 0.
     #[error("command line: --from = {0}: must be a finite number > 0")]
     From(String),

@@ -1,6 +1,6 @@
 //! `stir merge DIR_1 … DIR_N --out DIR`: the shards of one run into the outputs of the run in
-//! one piece (see `stir::ops::merge`): event-engine shards (`stir run --shard`) or the fast
-//! estimator's (`stir drr --shard`).
+//! one piece (see `stir::ops::merge`): `stir run --shard` (its realizations and its estimates'
+//! blocks), `stir drr`, `stir split`, `stir scan` and `stir pdf` with `--shard`.
 
 use std::io::Write;
 use std::path::PathBuf;
@@ -9,15 +9,15 @@ use anyhow::Result;
 use clap::Args;
 
 use stir::estimate::scan::DrrRow;
-use stir::ops::journal::{Entry, Header, JournalWriter, JOURNAL_FILE};
+use stir::ops::journal::{Entry, Header, JournalWriter};
 use stir::ops::Merged;
 use stir::output::{manifest, OutputSet};
 
 /// `stir merge`.
 #[derive(Args)]
 pub struct MergeArgs {
-    /// The output folders of `stir run SCENE --shard I/N` (or `stir drr … --shard I/N`), one
-    /// per shard, in any order.
+    /// The output folders of `stir run SCENE --shard I/N` (or `stir drr`, `split`, `scan`,
+    /// `pdf … --shard I/N`), one per shard, in any order.
     #[arg(required = true)]
     shards: Vec<PathBuf>,
     /// Output directory of the merged run.
@@ -25,14 +25,15 @@ pub struct MergeArgs {
     out: PathBuf,
 }
 
-/// The merged journal: the run in one piece, so `--resume --out DIR` finds it done and the
-/// merged folder can itself be merged or checked.
+/// The merged journal `file`: the run in one piece, so `--resume --out DIR` finds it done and
+/// the merged folder can itself be merged or checked.
 fn write_journal<T: serde::Serialize>(
     out: &OutputSet,
+    file: &str,
     header: &Header,
     entries: &[Entry<T>],
 ) -> Result<()> {
-    let path = out.dir().join(JOURNAL_FILE);
+    let path = out.dir().join(file);
     let mut j = JournalWriter::create(&path, header)?;
     for e in entries {
         j.append(e)?;
@@ -46,35 +47,83 @@ pub fn cmd_merge(a: MergeArgs) -> Result<()> {
     // Everything is checked before the output folder is touched.
     let merged = stir::ops::merge(&a.shards, true)?;
     let mut out = OutputSet::open(&a.out)?;
-    let stdout = std::io::stdout();
-    let scene = match &merged {
-        Merged::Msd(m) => {
-            stir::engine::stage_msd_outputs(&m.scene, &m.result, &mut out)?;
-            write_journal(&out, &m.header, &m.entries)?;
-            writeln!(stdout.lock(), "{}", m.result.summary_text())?;
-            &m.scene
-        }
-        Merged::Drr(m) => {
-            let csv = stir::output::csv_of(&[DrrRow::new(&m.cfg, &m.result)])?;
-            out.write("drr.csv", &csv)?;
-            let toml = stir::scene::to_toml(&m.scene, env!("CARGO_PKG_VERSION"));
-            out.write("scene.toml", toml.as_bytes())?;
-            write_journal(&out, &m.header, &m.entries)?;
-            writeln!(
-                stdout.lock(),
-                "{}",
-                super::drr::drr_summary(&m.cfg, &m.result)
-            )?;
-            &m.scene
-        }
+    let mut scene = None;
+    let mut msd = false;
+    for (file, m) in &merged {
+        scene.get_or_insert_with(|| scene_of(m).clone());
+        msd |= matches!(m, Merged::Msd(_));
+        stage(&mut out, file, m)?;
+    }
+    let Some(scene) = scene else {
+        anyhow::bail!("stir merge: nothing merged");
     };
-    let toml = stir::scene::to_toml(scene, env!("CARGO_PKG_VERSION"));
+    let toml = stir::scene::to_toml(&scene, env!("CARGO_PKG_VERSION"));
+    if !msd {
+        // The event engine's outputs hold it already (with the seed and threads run).
+        out.write("scene.toml", toml.as_bytes())?;
+    }
     out.commit(&manifest(&scene.name, scene.settings.seed, &toml))?;
     writeln!(
-        stdout.lock(),
+        std::io::stdout().lock(),
         "merged {} shards into {}",
         a.shards.len(),
         a.out.display()
     )?;
+    Ok(())
+}
+
+/// The scene a merge ran.
+fn scene_of(m: &Merged) -> &stir::scene::Scene {
+    match m {
+        Merged::Msd(m) => &m.scene,
+        Merged::Drr(m) => &m.scene,
+        Merged::Split(m) => &m.scene,
+        Merged::Scan(m) => &m.scene,
+        Merged::Pdf(m) => &m.scene,
+    }
+}
+
+/// Stage what the journal `file` merged into, as the run in one piece stages it, with the
+/// merged journal; its summary on standard output.
+fn stage(out: &mut OutputSet, file: &str, m: &Merged) -> Result<()> {
+    let stdout = std::io::stdout();
+    match m {
+        Merged::Msd(m) => {
+            stir::engine::stage_msd_outputs(&m.scene, &m.result, out)?;
+            write_journal(out, file, &m.header, &m.entries)?;
+            writeln!(stdout.lock(), "{}", m.result.summary_text())?;
+        }
+        Merged::Drr(m) => {
+            let csv = stir::output::csv_of(&[DrrRow::new(&m.cfg, &m.result)])?;
+            out.write("drr.csv", &csv)?;
+            write_journal(out, file, &m.header, &m.entries)?;
+            let summary = super::drr::drr_summary(&m.cfg, &m.result);
+            writeln!(stdout.lock(), "{summary}")?;
+        }
+        Merged::Split(m) => {
+            super::split::stage_splits(&m.scene, &m.configs, &m.results, out)?;
+            write_journal(out, file, &m.header, &m.entries)?;
+            match (&m.configs[..], &m.results[..]) {
+                ([c], [r]) if m.scene.measures.split.is_none() => {
+                    writeln!(stdout.lock(), "{}", super::split::summary(c, r))?;
+                }
+                _ => super::split::print_sweep(&m.configs, &m.results),
+            }
+        }
+        Merged::Scan(m) => {
+            super::drr::stage_scan(out, &m.sweep, &m.results)?;
+            write_journal(out, file, &m.header, &m.entries)?;
+            super::drr::print_sweep(&m.results);
+        }
+        Merged::Pdf(m) => {
+            super::pdf::stage_prediction(out, &m.prediction)?;
+            write_journal(out, file, &m.header, &m.entries)?;
+            writeln!(
+                stdout.lock(),
+                "merged the prediction at {} times",
+                m.prediction.times.len()
+            )?;
+        }
+    }
     Ok(())
 }

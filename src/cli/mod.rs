@@ -14,6 +14,7 @@ use std::process::ExitCode;
 
 use stir::engine::EngineError;
 use stir::estimate::drr::DrrError;
+use stir::estimate::pdf::PdfPredictError;
 use stir::output::OutputError;
 use stir::scene::SceneError;
 
@@ -74,14 +75,22 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
         if let Some(e) = cause.downcast_ref::<JournalError>() {
             return journal(e);
         }
+        let drr = |e: &DrrError| match e {
+            DrrError::ThreadPool(_) => 1,
+            _ => 2,
+        };
+        let pdf = |e: &PdfPredictError| match e {
+            PdfPredictError::ThreadPool(_) => 1,
+            PdfPredictError::Antipodal => 2,
+            PdfPredictError::Interrupted => stir::interrupt::EXIT_INTERRUPTED,
+        };
         if let Some(e) = cause.downcast_ref::<stir::ops::OpsError>() {
             return match e {
                 stir::ops::OpsError::Journal(j) => journal(j),
                 stir::ops::OpsError::Engine(g) => engine(g),
-                stir::ops::OpsError::Drr(d) => match d {
-                    DrrError::ThreadPool { .. } => 1,
-                    _ => 2,
-                },
+                stir::ops::OpsError::Drr(d) => drr(d),
+                stir::ops::OpsError::Pdf(p) => pdf(p),
+                stir::ops::OpsError::Pool(_) => 1,
                 stir::ops::OpsError::TooManyShards { .. }
                 | stir::ops::OpsError::ShardRelError(_) => 2,
             };
@@ -90,9 +99,13 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
             return match e {
                 stir::ops::MergeError::Journal(j) => journal(j),
                 stir::ops::MergeError::Engine(g) => engine(g),
-                stir::ops::MergeError::Drr(DrrError::ThreadPool { .. }) => 1,
+                stir::ops::MergeError::Drr(d) => drr(d),
+                stir::ops::MergeError::Pool(_) => 1,
                 _ => 2,
             };
+        }
+        if cause.is::<stir::driver::PoolError>() {
+            return 1;
         }
         if cause.is::<SceneError>()
             || cause.is::<flags::FlagError>()
@@ -107,17 +120,11 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
                 _ => 2,
             };
         }
-        if let Some(e) = cause.downcast_ref::<stir::estimate::pdf::PdfPredictError>() {
-            return match e {
-                stir::estimate::pdf::PdfPredictError::ThreadPool { .. } => 1,
-                stir::estimate::pdf::PdfPredictError::Antipodal => 2,
-            };
+        if let Some(e) = cause.downcast_ref::<PdfPredictError>() {
+            return pdf(e);
         }
         if let Some(e) = cause.downcast_ref::<DrrError>() {
-            return match e {
-                DrrError::ThreadPool { .. } => 1,
-                _ => 2,
-            };
+            return drr(e);
         }
         if cause.is::<OutputError>() {
             return 1;

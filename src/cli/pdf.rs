@@ -2,14 +2,19 @@
 //! (`stir::estimate::pdf`), printed as a table or as CSV.
 
 use std::io::Write;
+use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
 use serde::Serialize;
 
-use stir::estimate::pdf::{predict, PdfPredictConfig, PdfPrediction};
+use stir::driver::Exec;
+use stir::estimate::pdf::{predict_with, PdfPredictConfig, PdfPredictParams, PdfPrediction};
+use stir::model::Model;
+use stir::output::OutputSet;
+use stir::progress::Progress;
 use stir::scene::raw::{BcName, RawChain};
-use stir::scene::DrrStop;
+use stir::scene::{DrrStop, Scene};
 
 use super::flags::{self, FlagError, ModelArgs, RunLawArg};
 
@@ -82,6 +87,20 @@ pub struct PdfArgs {
     /// Run even when the estimated work is above the limits.
     #[arg(long)]
     force: bool,
+    /// No progress report and no work estimate on standard error.
+    #[arg(long)]
+    quiet: bool,
+    /// Output directory: prediction.csv, log_phi.csv, scene.toml and a journal of the groups
+    /// of blocks (for --resume, --shard and `stir merge`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue the prediction journaled in --out (a journal of another one is refused).
+    #[arg(long, requires = "out")]
+    resume: bool,
+    /// Run only shard I of N of the groups of blocks (all times together); combine the
+    /// shards' folders with `stir merge`.
+    #[arg(long, requires = "out", value_parser = super::run::parse_shard)]
+    shard: Option<stir::ops::Shard>,
 }
 
 /// One row of `stir pdf --csv`.
@@ -108,8 +127,9 @@ fn value_error(flag: &'static str, value: String, rule: &'static str) -> anyhow:
     FlagError::Value { flag, value, rule }.into()
 }
 
-/// The prediction's configuration from the flags, validated (exit code 2 on bad input).
-pub fn config(a: &PdfArgs) -> Result<PdfPredictConfig> {
+/// The prediction's scene (its model) and configuration from the flags, validated (exit
+/// code 2 on bad input).
+pub fn config(a: &PdfArgs) -> Result<(Scene, PdfPredictConfig)> {
     let model = ModelArgs {
         beta: a.beta,
         radius: a.radius,
@@ -171,21 +191,79 @@ pub fn config(a: &PdfArgs) -> Result<PdfPredictConfig> {
         Some(DrrStop::Samples(n)) => n,
         _ => DEFAULT_SAMPLES as u64,
     };
-    let exclusion = scene.effects.far_field.map_or(0.0, |f| f.exclusion);
-    Ok(PdfPredictConfig {
-        swimmer: scene.swimmer,
-        run_law: scene.run_law,
-        tumble: scene.tumble,
-        domain: scene.domain,
-        density: scene.suspension.density,
-        exclusion,
-        times,
-        horizon,
-        samples,
-        thresholds: a.x.clone(),
-        seed: scene.settings.seed,
-        threads: scene.settings.threads,
-    })
+    let cfg = PdfPredictConfig {
+        model: Model::from_scene(&scene),
+        params: PdfPredictParams {
+            times,
+            horizon,
+            samples,
+            thresholds: a.x.clone(),
+        },
+        exec: Exec::from_scene(&scene),
+    };
+    Ok((scene, cfg))
+}
+
+/// The characteristic-function rows of a prediction.
+pub fn phi_rows(p: &PdfPrediction) -> Vec<PhiRow> {
+    p.times
+        .iter()
+        .flat_map(|tp| {
+            tp.q.iter().zip(&tp.log_phi).map(move |(&q, l)| PhiRow {
+                t: tp.t,
+                q,
+                log_phi: l.value,
+                log_phi_stderr: l.stderr,
+            })
+        })
+        .collect()
+}
+
+/// Stage a prediction's `prediction.csv` (exceedances and densities, the rows of
+/// `stir pdf --csv`) and `log_phi.csv` (those of `stir pdf --phi --csv`) in `out`.
+pub fn stage_prediction(out: &mut OutputSet, p: &PdfPrediction) -> Result<()> {
+    out.write("prediction.csv", &stir::output::csv_of(&rows(p))?)?;
+    out.write("log_phi.csv", &stir::output::csv_of(&phi_rows(p))?)?;
+    Ok(())
+}
+
+/// The prediction journaled in `dir` (`--out`): `None` for a shard, whose folder then holds
+/// its journal and scene only.
+fn predict_journaled(
+    a: &PdfArgs,
+    scene: &Scene,
+    cfg: &PdfPredictConfig,
+    work: &stir::cost::WorkEstimate,
+    dir: &std::path::Path,
+) -> Result<Option<PdfPrediction>> {
+    let opts = super::run::journal_options(scene, a.quiet, a.resume, a.shard);
+    stir::ops::pdf_header(scene, cfg, &opts)?;
+    let mut out = OutputSet::open(dir)?;
+    super::announce(work, a.quiet || a.csv);
+    super::run::catch_signals();
+    let label = super::run::shard_label("pdf", a.shard);
+    let units = stir::estimate::pdf::units(cfg);
+    let progress = Progress::new(&label, "groups", units, a.quiet);
+    let file = (out.dir(), stir::ops::journal::JOURNAL_FILE);
+    let run = stir::ops::run_pdf_journaled(scene, cfg, file, &opts, &progress)?;
+    progress.finish();
+    super::run::report_journal(&run, "groups", a.quiet);
+    if run.interrupted {
+        return Err(super::run::interrupted_estimate(dir).into());
+    }
+    let Some(p) = run.result else {
+        super::run::commit_with_scene(out, scene)?;
+        if let Some(s) = a.shard {
+            println!(
+                "shard {s} of the prediction in {}: merge the shards' folders with `stir merge`",
+                dir.display()
+            );
+        }
+        return Ok(None);
+    };
+    stage_prediction(&mut out, &p)?;
+    super::run::commit_with_scene(out, scene)?;
+    Ok(Some(p))
 }
 
 /// The exceedance rows of a prediction.
@@ -207,26 +285,32 @@ pub fn rows(p: &PdfPrediction) -> Vec<PdfRow> {
 
 /// `stir pdf`.
 pub fn cmd_pdf(a: PdfArgs) -> Result<()> {
-    let cfg = config(&a)?;
+    let (scene, cfg) = config(&a)?;
     let work = stir::cost::estimate_pdf_predict(&cfg);
     super::gate(&work, a.force, "command line")?;
-    super::announce(&work, a.csv);
-    let p = predict(&cfg)?;
+    let p = match &a.out {
+        Some(dir) => match predict_journaled(&a, &scene, &cfg, &work, dir)? {
+            Some(p) => p,
+            None => return Ok(()),
+        },
+        None => {
+            super::announce(&work, a.quiet || a.csv);
+            let units = stir::estimate::pdf::units(&cfg);
+            let progress = Progress::new("pdf", "groups", units, a.quiet);
+            let p = predict_with(&cfg, &progress)?;
+            progress.finish();
+            p
+        }
+    };
+    print_prediction(&a, &cfg, &p)
+}
+
+/// The prediction on standard output: a table or CSV, of the exceedances or of `log φ`.
+fn print_prediction(a: &PdfArgs, cfg: &PdfPredictConfig, p: &PdfPrediction) -> Result<()> {
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     if a.phi {
-        let rows: Vec<PhiRow> = p
-            .times
-            .iter()
-            .flat_map(|tp| {
-                tp.q.iter().zip(&tp.log_phi).map(move |(&q, l)| PhiRow {
-                    t: tp.t,
-                    q,
-                    log_phi: l.value,
-                    log_phi_stderr: l.stderr,
-                })
-            })
-            .collect();
+        let rows = phi_rows(p);
         if a.csv {
             stir::output::write_csv_to(&mut out, &rows)?;
         } else {
@@ -246,23 +330,24 @@ pub fn cmd_pdf(a: PdfArgs) -> Result<()> {
         return Ok(());
     }
     if a.csv {
-        stir::output::write_csv_to(&mut out, &rows(&p))?;
+        stir::output::write_csv_to(&mut out, &rows(p))?;
         return Ok(());
     }
-    let domain = match cfg.domain.side() {
+    let m = &cfg.model;
+    let domain = match m.domain.side() {
         Some(l) => format!("periodic box L = {l}"),
         None => "open space".into(),
     };
     writeln!(
         out,
         "pdf: β = {}, λ = {} ({} runs), tumble {}, n = {:e}, ε = {}, {domain}, exclusion horizon {}",
-        cfg.swimmer.beta,
-        cfg.run_law.mean(),
-        cfg.run_law.name(),
-        cfg.tumble.label(),
-        cfg.density,
-        cfg.exclusion,
-        cfg.horizon
+        m.swimmer.beta,
+        m.run_law.mean(),
+        m.run_law.name(),
+        m.tumble.label(),
+        m.density,
+        m.exclusion,
+        cfg.params.horizon
     )?;
     for tp in &p.times {
         writeln!(

@@ -8,14 +8,15 @@ use clap::Args;
 
 use stir::cost;
 use stir::estimate::drr::DrrConfig;
-use stir::estimate::scan::{run_sweep_with, DrrRow};
+use stir::estimate::scan::DrrRow;
+use stir::estimate::split::{self, SplitConfig};
 use stir::ops::{JournalOptions, Shard};
 use stir::output::{manifest, OutputSet};
 use stir::progress::Progress;
 use stir::scene::{self, Scene};
 
 use super::drr::{drr_summary, print_sweep, stage_scan};
-use super::flags::{self, parse_count, rename};
+use super::flags::{parse_count, rename};
 
 /// The scene `stir run` uses when no file is given (also `scenarios/quickstart.toml`).
 const QUICKSTART: &str = include_str!("../../scenarios/quickstart.toml");
@@ -40,12 +41,14 @@ pub struct RunArgs {
     /// Start even when the estimated work or memory is beyond the limits (see `stir::cost`).
     #[arg(long)]
     force: bool,
-    /// Continue the run journaled in --out: skip the realizations already done (a journal of
-    /// another scene, seed, version or shard is refused). Without a journal, start afresh.
+    /// Continue the run journaled in --out: skip the realizations and blocks already done (a
+    /// journal of another scene, seed, version or shard is refused). Without a journal, start
+    /// afresh.
     #[arg(long)]
     resume: bool,
-    /// Run only shard I of N (1 ≤ I ≤ N): the I-th of N contiguous ranges of realizations;
-    /// combine the shards' folders with `stir merge`.
+    /// Run only shard I of N (1 ≤ I ≤ N): the I-th of N contiguous ranges of each measure's
+    /// realizations or blocks (a relative-error target cannot be split); combine the shards'
+    /// folders with `stir merge`.
     #[arg(long, value_parser = parse_shard)]
     shard: Option<Shard>,
 }
@@ -68,18 +71,6 @@ fn resume_command(a: &RunArgs, dir: &std::path::Path) -> String {
         .map_or(String::new(), |p| format!("{} ", p.display()));
     let shard = a.shard.map_or(String::new(), |s| format!(" --shard {s}"));
     format!("stir run {scene}--resume --out {}{shard}", dir.display())
-}
-
-/// After the estimates that are not journaled: an interruption abandons the run before
-/// anything is written (dropping the output set keeps the previous one).
-fn check_interrupted(what: &str) -> Result<()> {
-    if stir::interrupt::requested() {
-        return Err(Interrupted(format!(
-            "during {what}: nothing written (only the event engine's realizations are journaled)"
-        ))
-        .into());
-    }
-    Ok(())
 }
 
 /// What error messages call the scene: its path as given, or the embedded quickstart.
@@ -106,6 +97,110 @@ fn load(a: &RunArgs) -> Result<Scene> {
     Ok(scene)
 }
 
+/// How a journaled run of `scene` (seed and threads resolved) runs.
+pub fn journal_options(
+    scene: &Scene,
+    quiet: bool,
+    resume: bool,
+    shard: Option<Shard>,
+) -> JournalOptions {
+    JournalOptions {
+        seed: scene.settings.seed,
+        threads: scene.settings.threads,
+        quiet,
+        resume,
+        shard,
+    }
+}
+
+/// Route SIGINT and SIGTERM to the interruption flag (`stir::interrupt`), or warn.
+pub fn catch_signals() {
+    if let Err(e) = stir::interrupt::install() {
+        eprintln!("stir: warning: cannot catch SIGINT/SIGTERM: {e}");
+    }
+}
+
+/// A progress label with the shard.
+pub fn shard_label(label: &str, shard: Option<Shard>) -> String {
+    match shard {
+        Some(s) => format!("{label} [shard {s}]"),
+        None => label.to_string(),
+    }
+}
+
+/// Say on standard error what a journaled estimate found in its journal.
+pub fn report_journal<R>(run: &stir::ops::Journaled<R>, units: &str, quiet: bool) {
+    if let Some(why) = &run.dropped {
+        eprintln!("stir: the journal's last record was dropped and is redone: {why}");
+    }
+    if run.resumed > 0 && !quiet {
+        eprintln!("stir: resuming: {} {units} from the journal", run.resumed);
+    }
+}
+
+/// The error of an estimate journaled in `dir` and interrupted: nothing is written but the
+/// journal (dropping the output set keeps the previous one).
+pub fn interrupted_estimate(dir: &std::path::Path) -> Interrupted {
+    Interrupted(format!(
+        "the journal is in {}; continue with the same command and --resume",
+        dir.display()
+    ))
+}
+
+/// Write `scene.toml` (the resolved scene) into `out` and commit it with its manifest.
+pub fn commit_with_scene(mut out: OutputSet, scene: &Scene) -> Result<()> {
+    let toml = scene::to_toml(scene, env!("CARGO_PKG_VERSION"));
+    out.write("scene.toml", toml.as_bytes())?;
+    out.commit(&manifest(&scene.name, scene.settings.seed, &toml))?;
+    Ok(())
+}
+
+/// The estimates of a scene, resolved and checked before the output folder is touched.
+struct Estimates {
+    /// `[measure.scan]` (its stopping rule and chain from `[measure.drr]`).
+    scan: Option<(DrrConfig, stir::scene::Sweep)>,
+    /// `[measure.drr]` alone.
+    drr: Option<DrrConfig>,
+    /// `[measure.split]`'s points.
+    split: Option<Vec<SplitConfig>>,
+}
+
+impl Estimates {
+    /// The scene's estimates, with their journal headers checked for `opts` (a shard of a
+    /// relative-error target, more shards than blocks).
+    fn of(scene: &Scene, label: &str, opts: &JournalOptions) -> Result<Estimates> {
+        let m = &scene.measures;
+        let context = || label.to_string();
+        // [measure.drr] supplies the stopping rule and chain of every point of a sweep. Its
+        // configuration refuses straight swimmers.
+        let drr = if m.scan.is_some() || m.drr.is_some() {
+            Some(DrrConfig::from_scene(scene).with_context(context)?)
+        } else {
+            None
+        };
+        let (scan, drr) = match (&m.scan, drr) {
+            (Some(sweep), Some(base)) => {
+                stir::ops::scan_header(scene, &base, sweep, opts).with_context(context)?;
+                (Some((base, sweep.clone())), None)
+            }
+            (_, Some(cfg)) => {
+                stir::ops::block_header(scene, &cfg, opts).with_context(context)?;
+                (None, Some(cfg))
+            }
+            _ => (None, None),
+        };
+        let split = match &m.split {
+            Some(_) => {
+                let configs = split::configs_of_scene(scene);
+                stir::ops::split_header(scene, &configs, opts).with_context(context)?;
+                Some(configs)
+            }
+            None => None,
+        };
+        Ok(Estimates { scan, drr, split })
+    }
+}
+
 /// `stir run`.
 pub fn cmd_run(a: RunArgs) -> Result<()> {
     let scene = load(&a)?;
@@ -123,103 +218,20 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
         return Ok(());
     }
     let label = label(&a);
-    if a.shard.is_some()
-        && (m.msd.is_none() || m.scan.is_some() || m.drr.is_some() || m.split.is_some())
-    {
-        return Err(flags::FlagError::ShardMeasures(label).into());
-    }
-    // [measure.drr] supplies the stopping rule and chain of every point of a sweep. Its
-    // configuration (which refuses straight swimmers) and the cost are settled before the
-    // output folder is touched.
-    let drr = if m.scan.is_some() || m.drr.is_some() {
-        Some(DrrConfig::from_scene(&scene).with_context(|| label.clone())?)
-    } else {
-        None
-    };
-    // A shard does its share of the work.
-    let estimate = match (a.shard, &scene.measures.msd) {
-        (Some(shard), Some(msd)) => {
-            let mut part = scene.clone();
-            if let Some(pm) = part.measures.msd.as_mut() {
-                let r = shard.range(msd.realizations);
-                pm.realizations = (r.end - r.start).max(1);
-            }
-            cost::estimate_scene(&part)
-        }
-        _ => cost::estimate_scene(&scene),
-    };
-    let estimate = match &m.split {
-        // The split's configuration lives with its command; its cost joins the scene's.
-        Some(sp) => {
-            let cfg = super::split::config_from(&scene).with_context(|| label.clone())?;
-            estimate.plus(cost::estimate_split(
-                &cfg,
-                sp.betas.len() * sp.lambdas.len(),
-            ))
-        }
-        None => estimate,
-    };
-    super::gate(&estimate, a.force, &label)?;
-    let opts = JournalOptions {
-        seed: scene.settings.seed,
-        threads: scene.settings.threads,
-        quiet: a.quiet,
-        resume: a.resume,
-        shard: a.shard,
-    };
+    let opts = journal_options(&scene, a.quiet, a.resume, a.shard);
+    let est = Estimates::of(&scene, &label, &opts)?;
     if m.msd.is_some() {
         // A shard count beyond the realizations is refused before the folder is touched.
         stir::ops::header(&scene, &opts)?;
-    } else if a.resume && !a.quiet {
-        eprintln!(
-            "stir: --resume: the scene has no [measure.msd], whose realizations are the only \
-             work `stir run` journals; its estimates run whole"
-        );
     }
+    let work = estimate(&scene, &est, a.shard);
+    super::gate(&work, a.force, &label)?;
     // Checked, created and locked before any work.
     let mut out = OutputSet::open(&out_dir)?;
-    super::announce(&estimate, a.quiet);
+    super::announce(&work, a.quiet);
+    let resume = resume_command(&a, &out_dir);
+    run_estimates(&scene, &est, &opts, &mut out, &resume)?;
     let stdout = std::io::stdout();
-    if let (Some(sweep), Some(base)) = (&m.scan, &drr) {
-        let total = cost::sweep_blocks(base, sweep);
-        let progress = Progress::new(&scene.name, "blocks", total, a.quiet);
-        let results = run_sweep_with(base, sweep, &progress)?;
-        progress.finish();
-        check_interrupted("[measure.scan]")?;
-        print_sweep(&results);
-        stage_scan(&mut out, sweep, &results)?;
-    } else if let Some(cfg) = &drr {
-        // The blocks are journaled (journal-drr.stir), so --resume continues them too.
-        let progress = Progress::new(&scene.name, "blocks", cost::drr_blocks(cfg), a.quiet);
-        let dir = (out.dir(), stir::ops::DRR_JOURNAL_FILE);
-        let run = stir::ops::run_blocks_journaled(&scene, cfg, dir, &opts, &progress)?;
-        progress.finish();
-        if let Some(why) = &run.dropped {
-            eprintln!("stir: the drr journal's last record was dropped and is redone: {why}");
-        }
-        if run.resumed > 0 && !a.quiet {
-            eprintln!(
-                "stir: resuming: {} [measure.drr] blocks from the journal",
-                run.resumed
-            );
-        }
-        if run.interrupted {
-            return Err(Interrupted(format!(
-                "during [measure.drr]: nothing written but its journal of blocks; continue \
-                 with `{}`",
-                resume_command(&a, &out_dir)
-            ))
-            .into());
-        }
-        let r = run.result;
-        writeln!(stdout.lock(), "{}", drr_summary(cfg, &r))?;
-        let csv = stir::output::csv_of(&[DrrRow::new(cfg, &r)])?;
-        out.write("drr.csv", &csv)?;
-    }
-    if let Some(sp) = &m.split {
-        super::split::run_scene(&scene, sp, &mut out)?;
-        check_interrupted("[measure.split]")?;
-    }
     let mut interrupted = None;
     if m.msd.is_some() {
         let run = stir::ops::run_journaled(&scene, out.dir(), &opts)?;
@@ -242,11 +254,10 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
         if run.interrupted {
             interrupted = Some(Interrupted(format!(
                 "after {} of {} realizations: partial outputs and the journal are in {}; \
-                 continue with `{}`",
+                 continue with `{resume}`",
                 r.realizations,
                 r.meta.planned,
                 out_dir.display(),
-                resume_command(&a, &out_dir)
             )));
         }
     } else {
@@ -259,5 +270,103 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
         return Err(i.into());
     }
     writeln!(stdout.lock(), "outputs in {}", out_dir.display())?;
+    Ok(())
+}
+
+/// The work of `scene`'s measures: a shard does its share of the realizations (the
+/// estimates are counted whole).
+fn estimate(scene: &Scene, est: &Estimates, shard: Option<Shard>) -> cost::WorkEstimate {
+    let w = match (shard, &scene.measures.msd) {
+        (Some(shard), Some(msd)) => {
+            let mut part = scene.clone();
+            if let Some(pm) = part.measures.msd.as_mut() {
+                let r = shard.range(msd.realizations);
+                pm.realizations = (r.end - r.start).max(1);
+            }
+            cost::estimate_scene(&part)
+        }
+        _ => cost::estimate_scene(scene),
+    };
+    match est.split.as_deref() {
+        Some(configs @ [first, ..]) => w.plus(cost::estimate_split(first, configs.len())),
+        _ => w,
+    }
+}
+
+/// Run the scene's estimates, each with its journal in the output folder, staging their
+/// outputs in `out` (a shard stages only the partial `[measure.drr]`: the points of a sweep
+/// need every shard). An interruption stops the run with nothing written but the journals.
+fn run_estimates(
+    scene: &Scene,
+    est: &Estimates,
+    opts: &JournalOptions,
+    out: &mut OutputSet,
+    resume: &str,
+) -> Result<()> {
+    let quiet = opts.quiet;
+    let label = shard_label(&scene.name, opts.shard);
+    let interrupted = |what: &str| {
+        Interrupted(format!(
+            "during {what}: nothing written but its journal of blocks; continue with `{resume}`"
+        ))
+    };
+    let shard_note = |what: &str| {
+        if let Some(s) = opts.shard {
+            println!("shard {s} of {what}: merge the shards' folders with `stir merge`");
+        }
+    };
+    if let Some((base, sweep)) = &est.scan {
+        let progress = Progress::new(&label, "blocks", cost::sweep_blocks(base, sweep), quiet);
+        let dir = (out.dir(), stir::ops::SCAN_JOURNAL_FILE);
+        let run = stir::ops::run_scan_journaled(scene, (base, sweep), dir, opts, &progress)?;
+        progress.finish();
+        report_journal(&run, "[measure.scan] blocks", quiet);
+        if run.interrupted {
+            return Err(interrupted("[measure.scan]").into());
+        }
+        if opts.shard.is_some() {
+            shard_note("[measure.scan]");
+        } else {
+            print_sweep(&run.result);
+            stage_scan(out, sweep, &run.result)?;
+        }
+    }
+    if let Some(cfg) = &est.drr {
+        let progress = Progress::new(&label, "blocks", cost::drr_blocks(cfg), quiet);
+        let dir = (out.dir(), stir::ops::DRR_JOURNAL_FILE);
+        let run = stir::ops::run_blocks_journaled(scene, cfg, dir, opts, &progress)?;
+        progress.finish();
+        report_journal(&run, "[measure.drr] blocks", quiet);
+        if run.interrupted {
+            return Err(interrupted("[measure.drr]").into());
+        }
+        shard_note("[measure.drr] (drr.csv holds the shard's blocks)");
+        writeln!(
+            std::io::stdout().lock(),
+            "{}",
+            drr_summary(cfg, &run.result)
+        )?;
+        out.write(
+            "drr.csv",
+            &stir::output::csv_of(&[DrrRow::new(cfg, &run.result)])?,
+        )?;
+    }
+    if let Some(configs) = &est.split {
+        let per = configs.first().map_or(0, |c| cost::stop_blocks(&c.stop));
+        let progress = Progress::new(&label, "blocks", per * configs.len() as u64, quiet);
+        let dir = (out.dir(), stir::ops::SPLIT_JOURNAL_FILE);
+        let run = stir::ops::run_split_journaled(scene, configs, dir, opts, &progress)?;
+        progress.finish();
+        report_journal(&run, "[measure.split] blocks", quiet);
+        if run.interrupted {
+            return Err(interrupted("[measure.split]").into());
+        }
+        if opts.shard.is_some() {
+            shard_note("[measure.split]");
+        } else {
+            super::split::print_sweep(configs, &run.result);
+            super::split::stage_splits(scene, configs, &run.result, out)?;
+        }
+    }
     Ok(())
 }

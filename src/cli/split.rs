@@ -1,13 +1,15 @@
 //! `stir split`: the entrainment–reorientation split in open space.
 
 use std::io::Write;
+use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
 
-use stir::estimate::drr::DrrConfig;
-use stir::estimate::split::{estimate_split, EntrainmentSettings, SplitConfig, SplitResult};
+use stir::estimate::split::{estimate_split_on, SplitConfig, SplitResult};
+use stir::output::OutputSet;
+use stir::progress::Progress;
 use stir::scene::raw::{BcName, RawNearField};
 
 use super::flags::{self, ModelArgs};
@@ -30,9 +32,23 @@ pub struct SplitArgs {
     /// Print one CSV row (with header) instead of a summary.
     #[arg(long)]
     csv: bool,
+    /// No progress report and no work estimate on standard error.
+    #[arg(long)]
+    quiet: bool,
     /// Start even when the estimated work is beyond the limits (see `stir::cost`).
     #[arg(long)]
     force: bool,
+    /// Output directory: split.csv, scene.toml and a journal of the blocks (for --resume,
+    /// --shard and `stir merge`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Continue the split journaled in --out (a journal of another split is refused).
+    #[arg(long, requires = "out")]
+    resume: bool,
+    /// Run only shard I of N of the blocks (needs --samples: a --rel-error target cannot be
+    /// split); combine the shards' folders with `stir merge`.
+    #[arg(long, requires = "out", value_parser = super::run::parse_shard)]
+    shard: Option<stir::ops::Shard>,
 }
 
 /// One row of `stir split --csv` and of `split.csv`.
@@ -58,7 +74,7 @@ pub struct SplitRow {
 impl SplitRow {
     /// The row of `cfg`'s result `r`.
     pub fn new(cfg: &SplitConfig, r: &SplitResult) -> SplitRow {
-        let b = &cfg.base;
+        let b = &cfg.model;
         SplitRow {
             beta: b.swimmer.beta,
             lambda: b.run_law.mean(),
@@ -79,45 +95,9 @@ impl SplitRow {
     }
 }
 
-/// The split's configuration from a validated scene with a near field.
-pub fn config_from(scene: &stir::scene::Scene) -> Result<SplitConfig> {
-    // The stopping rule and the chain: `[measure.split]`'s, or `[measure.drr]`'s (which the
-    // `stir split` flags fill).
-    let (stop, chain) = match (&scene.measures.split, &scene.measures.drr) {
-        (Some(m), _) => (m.stop, m.chain),
-        (None, Some(d)) => (d.stop, d.chain),
-        (None, None) => (
-            stir::scene::DrrStop::Samples(stir::scene::validate::DEFAULT_DRR_SAMPLES),
-            stir::scene::ChainLength::Auto,
-        ),
-    };
-    let base = DrrConfig {
-        swimmer: scene.swimmer,
-        run_law: scene.run_law,
-        tumble: scene.tumble,
-        domain: stir::domain::Domain::unbounded(),
-        density: scene.suspension.density,
-        exclusion: 0.0,
-        stop,
-        chain,
-        seed: scene.settings.seed,
-        threads: scene.settings.threads,
-    };
-    let nf = scene.effects.near_field.unwrap_or(stir::scene::NearField {
-        radius: stir::scene::NearField::DEFAULT_RADIUS * scene.swimmer.radius,
-        tolerance: stir::scene::NearField::DEFAULT_TOLERANCE,
-    });
-    Ok(SplitConfig {
-        near_radius: nf.radius,
-        tolerance: nf.tolerance,
-        entrainment: EntrainmentSettings::default_for(scene.swimmer.radius),
-        base,
-    })
-}
-
 /// A readable summary: the four quantities in units of `nVa⁴` and as fractions of `D_total`.
 pub fn summary(cfg: &SplitConfig, r: &SplitResult) -> String {
-    let b = &cfg.base;
+    let b = &cfg.model;
     let frac = |x: f64| {
         if r.d_total.value != 0.0 {
             format!("{:>8.4}", x / r.d_total.value)
@@ -167,19 +147,65 @@ pub fn cmd_split(a: SplitArgs) -> Result<()> {
         tolerance: a.tolerance,
     });
     let scene = flags::validate(raw)?;
-    let cfg = config_from(&scene)?;
-    super::gate(
-        &stir::cost::estimate_split(&cfg, 1),
-        a.force,
-        "command line",
-    )?;
-    let r = estimate_split(&cfg)?;
+    let cfg = SplitConfig::from_scene(&scene);
+    let work = stir::cost::estimate_split(&cfg, 1);
+    super::gate(&work, a.force, "command line")?;
+    let progress = |label: &str| {
+        let blocks = stir::cost::stop_blocks(&cfg.stop);
+        Progress::new(label, "blocks", blocks, a.quiet)
+    };
+    let r = match &a.out {
+        Some(dir) => {
+            let opts = super::run::journal_options(&scene, a.quiet, a.resume, a.shard);
+            let configs = [cfg.clone()];
+            stir::ops::split_header(&scene, &configs, &opts)?;
+            let mut out = OutputSet::open(dir)?;
+            super::announce(&work, a.quiet);
+            super::run::catch_signals();
+            let p = progress(&super::run::shard_label("split", a.shard));
+            let file = (out.dir(), stir::ops::journal::JOURNAL_FILE);
+            let run = stir::ops::run_split_journaled(&scene, &configs, file, &opts, &p)?;
+            p.finish();
+            super::run::report_journal(&run, "blocks", a.quiet);
+            if run.interrupted {
+                return Err(super::run::interrupted_estimate(dir).into());
+            }
+            let r = run
+                .result
+                .into_iter()
+                .next()
+                .context("the split gave no result")?;
+            out.write(
+                "split.csv",
+                &stir::output::csv_of(&[SplitRow::new(&cfg, &r)])?,
+            )?;
+            super::run::commit_with_scene(out, &scene)?;
+            r
+        }
+        None => {
+            super::announce(&work, a.quiet);
+            let p = progress("split");
+            let d = stir::driver::Driver::new(cfg.exec.threads)?.progress(&p);
+            d.expect(stir::cost::stop_blocks(&cfg.stop));
+            let r = estimate_split_on(&cfg, &d, 0);
+            p.finish();
+            r
+        }
+    };
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     if a.csv {
         stir::output::write_csv_to(&mut out, &[SplitRow::new(&cfg, &r)])?;
     } else {
         writeln!(out, "{}", summary(&cfg, &r))?;
+    }
+    if let Some(dir) = &a.out {
+        if let Some(s) = a.shard {
+            writeln!(out, "shard {s}: merge the shards with `stir merge`")?;
+        }
+        if !a.csv {
+            writeln!(out, "outputs in {}", dir.display())?;
+        }
     }
     Ok(())
 }
@@ -214,28 +240,37 @@ fn beta_style(beta: f64, betas: &[f64], entr: bool) -> stir::output::Style {
     }
 }
 
-/// Run a scene's `[measure.split]` sweep: one line per point on stdout, and `split.csv` and
-/// `split.svg` staged in `out`.
-pub fn run_scene(
-    scene: &stir::scene::Scene,
-    m: &stir::scene::SplitMeasure,
-    out: &mut stir::output::OutputSet,
-) -> Result<()> {
-    use anyhow::Context;
-    use stir::output::{ratio_svg, RatioPlot, Series};
-    let base = config_from(scene)?;
-    let mut rows = Vec::new();
-    for cfg in stir::estimate::split::sweep_configs(&base, m) {
-        let r = estimate_split(&cfg)?;
-        let row = SplitRow::new(&cfg, &r);
+/// One line per point of a `[measure.split]` sweep on standard output.
+pub fn print_sweep(configs: &[SplitConfig], results: &[SplitResult]) {
+    for (cfg, r) in configs.iter().zip(results) {
+        let row = SplitRow::new(cfg, r);
         println!(
             "β = {:>5}  λ = {:>7}  D_total = {:>10.4} ± {:<8.2e}  D_rr = {:>8.4}  D_entr = {:>8.4}  residual = {:>10.4} ± {:<8.2e}  {:.2} s",
             row.beta, row.lambda, row.d_total, row.d_total_stderr, row.d_rr, row.d_entr,
             row.residual, row.residual_stderr, row.wall_s
         );
-        rows.push(row);
     }
+}
+
+/// Stage the splits of `scene` (`configs` and their `results`) in `out`: `split.csv`, and for
+/// a `[measure.split]` sweep `split.svg`.
+pub fn stage_splits(
+    scene: &stir::scene::Scene,
+    configs: &[SplitConfig],
+    results: &[SplitResult],
+    out: &mut stir::output::OutputSet,
+) -> Result<()> {
+    use stir::output::{ratio_svg, RatioPlot, Series};
+    let rows: Vec<SplitRow> = configs
+        .iter()
+        .zip(results)
+        .map(|(c, r)| SplitRow::new(c, r))
+        .collect();
     out.write("split.csv", &stir::output::csv_of(&rows)?)?;
+    let Some(m) = &scene.measures.split else {
+        return Ok(());
+    };
+    let near_radius = SplitConfig::from_scene(scene).near_radius;
     let mut series = Vec::new();
     for &beta in &m.betas {
         let pts = |f: &dyn Fn(&SplitRow) -> (f64, f64)| -> Vec<(f64, f64, f64)> {
@@ -272,7 +307,7 @@ pub fn run_scene(
         caption: vec![format!(
             "D_total = D_rr + D_entr + residual; R_near = {} a; error bars: one standard error \
              (the fraction's error is that of the numerator).",
-            base.near_radius / scene.swimmer.radius
+            near_radius / scene.swimmer.radius
         )],
     };
     let svg = ratio_svg(&plot).context("drawing split.svg")?;

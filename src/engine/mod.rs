@@ -30,8 +30,6 @@ use std::ops::Range;
 use std::path::Path;
 use std::time::Instant;
 
-use rayon::prelude::*;
-
 pub use crate::effects::far_field::KernelPass;
 pub use crate::measure::msd::{DiffusivityFit, MsdPoint, MsdResult, ResultMeta};
 pub use crate::measure::{Counters, RealizationSums};
@@ -41,6 +39,7 @@ pub use pdf_out::{pdf_options, stage_pdf_outputs};
 pub use population::Population;
 
 use crate::domain::{Boundary, Domain};
+use crate::driver::Driver;
 use crate::scene::{Effects, MsdMethod, Scene};
 use crate::simd::SimdPath;
 use crate::swimmer::{RunLaw, TumbleLaw};
@@ -333,60 +332,47 @@ where
             count: msd.realizations,
         });
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(spec.threads)
-        .build()
-        .map_err(|source| EngineError::ThreadPool {
-            threads: spec.threads,
-            source,
-        })?;
     let todo = (a..b).filter(|r| !sup.skip.contains(r)).count() as u64;
     // A bar on a terminal, a line a minute otherwise (crate::progress).
     let bar = crate::progress::Progress::new(&sup.label, "realizations", todo, spec.quiet);
     if !sup.context.is_empty() {
         bar.set_context(sup.context.clone());
     }
-    let stop = std::sync::atomic::AtomicBool::new(false);
     let failure = std::sync::Mutex::new(None);
-    let halted =
-        || stop.load(std::sync::atomic::Ordering::Relaxed) || crate::interrupt::requested();
+    // An error of `on_done` halts the driver: no realization starts after it.
+    let record = |_: u64, sums: &RealizationSums, secs: f64| match on_done(sums, secs) {
+        Ok(()) => true,
+        Err(e) => {
+            if let Ok(mut f) = failure.lock() {
+                f.get_or_insert(e);
+            }
+            false
+        }
+    };
+    let driver = Driver::new(spec.threads)
+        .map_err(|e| EngineError::ThreadPool {
+            threads: e.threads,
+            source: e.source,
+        })?
+        .skip(sup.skip.clone())
+        .record(&record)
+        .progress(&bar);
     let start = Instant::now();
     let method = msd.method;
     if matches!(method, MsdMethod::Timestep { .. }) && !plan.periodic() {
         return Err(EngineError::TimestepNeedsPeriodic);
     }
-    let per: Vec<Option<(RealizationSums, f64)>> = pool.install(|| {
-        (a..b)
-            .into_par_iter()
-            .filter(|r| !sup.skip.contains(r))
-            .map(|r| {
-                if halted() {
-                    return None;
-                }
-                let t0 = Instant::now();
-                let out = match method {
-                    MsdMethod::Events => simulate(&plan, r),
-                    MsdMethod::Timestep { dt } => crate::timestep::simulate(&plan, dt, r),
-                };
-                // The event loop stops early when interrupted: such sums are incomplete.
-                if crate::interrupt::requested() {
-                    return None;
-                }
-                let secs = t0.elapsed().as_secs_f64();
-                if let Err(e) = on_done(&out, secs) {
-                    stop.store(true, std::sync::atomic::Ordering::Relaxed);
-                    if let Ok(mut f) = failure.lock() {
-                        f.get_or_insert(e);
-                    }
-                    return None;
-                }
-                bar.inc(1);
-                Some((out, secs))
-            })
-            .collect()
+    let per = driver.run(a..b, |r| {
+        let out = match method {
+            MsdMethod::Events => simulate(&plan, r),
+            MsdMethod::Timestep { dt } => crate::timestep::simulate(&plan, dt, r),
+        };
+        // The event loop stops early when interrupted: such sums are incomplete.
+        (!crate::interrupt::requested()).then_some(out)
     });
+    drop(driver);
     bar.finish();
-    let done: Vec<(RealizationSums, f64)> = per.into_iter().flatten().collect();
+    let done: Vec<(RealizationSums, f64)> = per.into_iter().map(|r| (r.sums, r.seconds)).collect();
     let interrupted = crate::interrupt::requested() && (done.len() as u64) < todo;
     let wall = start.elapsed().as_secs_f64();
     Ok(Supervised {

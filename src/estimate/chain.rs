@@ -1,74 +1,47 @@
-//! The chains of runs the fast estimator (and the split) sample: the proposal that places a
-//! chain relative to the tracer, the chain's buffers, and its evaluation through the kernels
-//! (outwards from the placed vertex), with the padded dot products of the lag sums.
+//! The chains of runs the fast estimator (and the split) sample: the chain's buffers, its
+//! placement relative to the tracer by the proposal ([`Proposal`]), its evaluation through the
+//! kernels (outwards from the placed vertex), the padded dot products of the lag sums, and the
+//! sums of a block of chains ([`BlockTally`]).
 
 use nalgebra::Vector3;
 use rand::{Rng, RngExt};
 
-use super::drr::{BlockTally, DrrConfig};
+pub(crate) use super::proposal::{finite_or_zero, Proposal};
 use crate::domain::Domain;
+use crate::model::Model;
 use crate::run::{run_effect_on, RunEffect};
 use crate::simd::Isa;
+use crate::stats::{PairTally, Tally};
 use crate::swimmer::unit_vector;
 
-/// The proposal mixture for the start of run 0 (see the module docs).
-#[derive(Debug, Clone, Copy)]
-pub(crate) struct Proposal {
-    /// Mixture weights (uniform, start, end); sum to 1.
-    pub(crate) w_uniform: f64,
-    pub(crate) w_ends: f64,
-    /// Radial scale `R` (length).
-    scale: f64,
-    /// Truncation `ρ_max` (length; ∞ in open space).
-    rho_max: f64,
-    /// `G(ρ_max) = ρ_max/(ρ_max + R)`, the mass of the untruncated law below `ρ_max`.
-    g_max: f64,
-    /// `1 / V_box` (0 in open space).
-    pub(crate) inv_volume: f64,
+/// Per-block sums of the fast estimator (journaled by `crate::ops` for resumed and sharded
+/// estimates).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BlockTally {
+    /// (long-time integrand, single-run integrand), jointly.
+    pub(crate) pair: PairTally,
+    /// Per-lag integrands `2 Δ₀·Δ_l / q`.
+    pub(crate) lags: Vec<Tally>,
+    pub(crate) excluded: u64,
 }
 
-impl Proposal {
-    pub(crate) fn new(domain: Domain, mean_run: f64) -> Proposal {
-        let (rho_max, inv_volume, w_uniform) = match domain.side() {
-            None => (f64::INFINITY, 0.0, 0.0),
-            Some(l) => (0.5 * l, 1.0 / (l * l * l), 0.2),
-        };
-        let scale = mean_run.min(rho_max).max(f64::MIN_POSITIVE);
-        let g_max = if rho_max.is_finite() {
-            rho_max / (rho_max + scale)
-        } else {
-            1.0
-        };
-        Proposal {
-            w_uniform,
-            w_ends: 0.5 * (1.0 - w_uniform),
-            scale,
-            rho_max,
-            g_max,
-            inv_volume,
+impl BlockTally {
+    /// Add `o`'s sums (the merge of blocks, in index order).
+    pub fn merge(&mut self, o: &BlockTally) {
+        self.pair.merge(&o.pair);
+        if self.lags.len() < o.lags.len() {
+            self.lags.resize(o.lags.len(), Tally::default());
         }
-    }
-
-    /// A point at distance `ρ ~ g` truncated at `ρ_max`, uniform direction.
-    #[inline]
-    pub(crate) fn sample_radial<R: Rng + ?Sized>(&self, rng: &mut R) -> Vector3<f64> {
-        let v = rng.random::<f64>() * self.g_max;
-        // ρ/(ρ+R) = v  ⇒  ρ = R v/(1 − v); v < G(ρ_max) < 1 keeps ρ < ρ_max (clamped for rounding).
-        let rho = (self.scale * v / (1.0 - v)).min(self.rho_max);
-        unit_vector(rng) * rho
-    }
-
-    /// 3-D density of the radial component at distance `ρ` (1/length³).
-    #[inline]
-    pub(crate) fn radial_density(&self, rho2: f64) -> f64 {
-        let rho = rho2.sqrt();
-        if rho > self.rho_max {
-            return 0.0;
+        for (a, b) in self.lags.iter_mut().zip(&o.lags) {
+            a.merge(b);
         }
-        let r = self.scale;
-        // g(ρ)/(4πρ² G) with g = R/(ρ+R)²; written to stay finite for ρ → 0 by the caller's use of
-        // 1/q (we return +∞ only at ρ = 0 exactly, where the weight 1/q = 0 is the right limit).
-        r / ((rho + r) * (rho + r) * 4.0 * std::f64::consts::PI * rho2 * self.g_max)
+        self.excluded += o.excluded;
+    }
+}
+
+impl crate::driver::Sums for BlockTally {
+    fn merge(&mut self, o: &BlockTally) {
+        BlockTally::merge(self, o);
     }
 }
 
@@ -100,15 +73,25 @@ pub(crate) fn padded(n: usize) -> usize {
 }
 
 impl ChainBuf {
+    /// Buffers for chains of `m` runs.
+    pub(crate) fn new(m: usize) -> ChainBuf {
+        ChainBuf {
+            k: vec![Vector3::zeros(); m],
+            s: vec![0.0; m],
+            x: vec![Vector3::zeros(); m + 1],
+            d: vec![0.0; 3 * m + DOT_CHUNK],
+        }
+    }
+
     /// The chain's directions and lengths: run 0 isotropic (the stationary law of every tumble
     /// law here), then the tumble law.
     #[inline(always)]
-    pub(crate) fn draw<R: Rng + ?Sized>(&mut self, cfg: &DrrConfig, rng: &mut R) {
+    pub(crate) fn draw<R: Rng + ?Sized>(&mut self, model: &Model, rng: &mut R) {
         self.k[0] = unit_vector(rng);
-        self.s[0] = cfg.run_law.sample(rng);
+        self.s[0] = model.run_law.sample(rng);
         for j in 1..self.k.len() {
-            self.k[j] = cfg.tumble.tumble(&self.k[j - 1], rng);
-            self.s[j] = cfg.run_law.sample(rng);
+            self.k[j] = model.tumble.tumble(&self.k[j - 1], rng);
+            self.s[j] = model.run_law.sample(rng);
         }
     }
 
@@ -239,13 +222,4 @@ pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
         }
     }
     acc[0] + tail
-}
-
-#[inline]
-pub(crate) fn finite_or_zero(x: f64) -> f64 {
-    if x.is_finite() {
-        x
-    } else {
-        0.0
-    }
 }

@@ -32,29 +32,27 @@
 //!
 //! # Reproducibility
 //! Samples come in blocks of [`BLOCK`], block `b` drawing from
-//! `rng::stream(seed, Purpose::DrrBlock, b)`. Blocks run in parallel and are merged in index
-//! order, so results are bit-identical for any thread count. With a relative-error target,
-//! blocks are run in rounds whose sizes depend only on the results so far.
+//! `rng::stream(seed, Purpose::DrrBlock, b)`. Blocks are the units of a [`Driver`]: they run in
+//! parallel and are merged in index order, so results are bit-identical for any thread count,
+//! resumed or sharded. With a relative-error target, blocks are run in rounds whose sizes
+//! depend only on the results so far ([`Driver::rounds`]).
 
 use std::time::Instant;
 
-use nalgebra::Vector3;
-use rayon::prelude::*;
-
-pub use super::chain::chain_runs;
-pub(crate) use super::chain::{dot, finite_or_zero, padded, ChainBuf, Proposal, DOT_CHUNK};
-use crate::domain::{Boundary, Domain};
-use crate::progress::Progress;
+pub use super::chain::{chain_runs, BlockTally};
+use super::chain::{ChainBuf, Proposal};
+use crate::domain::Boundary;
+use crate::driver::{self, Driver, Exec, PoolError};
+use crate::model::Model;
 use crate::rng::{stream, Purpose};
 use crate::scene::{ChainLength, DrrStop, Scene};
 use crate::simd::{dispatch, Isa, Kernel, SimdPath};
-use crate::stats::{Estimate, PairTally, Tally};
-use crate::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
+use crate::stats::{Estimate, Tally};
 
 /// Samples per block (one random stream each).
 pub const BLOCK: u64 = 1 << 14;
 
-/// Lags the automatic chain length adds in a box (see [`DrrConfig::lags`]).
+/// Lags the automatic chain length adds in a box (see [`lags`]).
 pub const BOX_LAGS: u32 = 16;
 
 /// Most lags the automatic chain length will choose.
@@ -63,26 +61,15 @@ pub const MAX_AUTO_LAGS: u32 = 64;
 /// Everything the estimator needs, resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DrrConfig {
-    /// Swimmer `(a, V, β)`.
-    pub swimmer: SwimmerParams,
-    /// Run-length law (fixed or exponential; infinite runs have no reorientation diffusivity).
-    pub run_law: RunLaw,
-    /// Tumble law.
-    pub tumble: TumbleLaw,
-    /// Domain.
-    pub domain: Domain,
-    /// Swimmer number density `n` (1/length³).
-    pub density: f64,
-    /// Exclusion radius `ε` (length, ≥ 0).
-    pub exclusion: f64,
+    /// The swimmers, laws, domain, density and exclusion radius (infinite runs have no
+    /// reorientation diffusivity).
+    pub model: Model,
     /// Stopping rule.
     pub stop: DrrStop,
     /// Lags of run–run correlation in the long-time value.
     pub chain: ChainLength,
-    /// Master seed.
-    pub seed: u64,
-    /// Worker threads (0 = all cores).
-    pub threads: usize,
+    /// Seed and threads.
+    pub exec: Exec,
 }
 
 /// Why a configuration cannot be estimated.
@@ -98,66 +85,70 @@ pub enum DrrError {
     #[error("swimmer.run.law = \"infinite\": straight swimmers never reorient, so D_rr is not defined; use measure.msd")]
     InfiniteRuns,
     /// The thread pool could not be built.
-    #[error("could not start {threads} worker threads")]
-    ThreadPool {
-        /// Threads requested.
-        threads: usize,
-        /// The cause.
-        #[source]
-        source: rayon::ThreadPoolBuildError,
-    },
+    #[error(transparent)]
+    ThreadPool(#[from] PoolError),
 }
 
 impl DrrConfig {
-    /// Build from a validated scene with a `[measure.drr]` table.
-    pub fn from_scene(scene: &Scene) -> Result<DrrConfig, DrrError> {
-        let m = scene.measures.drr.ok_or(DrrError::NoMeasure)?;
-        let ff = scene.effects.far_field.ok_or(DrrError::NoFarField)?;
-        if matches!(scene.run_law, RunLaw::Infinite) {
-            return Err(DrrError::InfiniteRuns);
+    /// The estimate of `model` with `stop` and `chain`, run as `exec`.
+    pub fn new(model: Model, stop: DrrStop, chain: ChainLength, exec: Exec) -> DrrConfig {
+        DrrConfig {
+            model,
+            stop,
+            chain,
+            exec,
         }
-        Ok(DrrConfig {
-            swimmer: scene.swimmer,
-            run_law: scene.run_law,
-            tumble: scene.tumble,
-            domain: scene.domain,
-            density: scene.suspension.density,
-            exclusion: ff.exclusion,
-            stop: m.stop,
-            chain: m.chain,
-            seed: scene.settings.seed,
-            threads: scene.settings.threads,
-        })
     }
 
-    /// Number of correlation lags used: as given, or chosen automatically.
-    ///
-    /// Automatic rule: a tumble law with mean cosine `g` keeps memory over `l` runs like `|g|^l`;
-    /// we keep lags until `|g|^l < 1e-4` (at most [`MAX_AUTO_LAGS`]). In a box, positions and
-    /// the box fold correlate consecutive runs even for uniform tumbles. Measured at
-    /// `λ/L = 0.8` they alternate in sign and shrink by a factor ≈ 0.45 per lag (antipodal;
-    /// faster for periodic), so a box adds [`BOX_LAGS`] lags, which leaves a tail below 1e-5
-    /// of `D_bulk` (checked by `tests/drr.rs::chain_length_is_converged`). Uniform tumbles in open space are uncorrelated (the Oseen field is
-    /// transverse, the mean of the next run's displacement longitudinal), so 0 lags there.
+    /// Build from a validated scene with a `[measure.drr]` table and a far field.
+    pub fn from_scene(scene: &Scene) -> Result<DrrConfig, DrrError> {
+        let m = scene.measures.drr.ok_or(DrrError::NoMeasure)?;
+        scene.effects.far_field.ok_or(DrrError::NoFarField)?;
+        if matches!(scene.run_law, crate::swimmer::RunLaw::Infinite) {
+            return Err(DrrError::InfiniteRuns);
+        }
+        Ok(DrrConfig::new(
+            Model::from_scene(scene),
+            m.stop,
+            m.chain,
+            Exec::from_scene(scene),
+        ))
+    }
+
+    /// Number of correlation lags used: as given, or chosen automatically ([`lags`]).
     pub fn lags(&self) -> u32 {
-        match self.chain {
-            ChainLength::Lags(m) => m,
-            ChainLength::Auto => {
-                let g = self.tumble.mean_cosine().abs();
-                let tumble_lags = if g < 1e-12 {
-                    0
-                } else if g >= 1.0 {
-                    MAX_AUTO_LAGS
-                } else {
-                    ((1e-4f64).ln() / g.ln()).ceil().max(1.0) as u32
-                };
-                let box_lags = if matches!(self.domain.boundary(), Boundary::Unbounded) {
-                    0
-                } else {
-                    BOX_LAGS
-                };
-                (tumble_lags + box_lags).min(MAX_AUTO_LAGS)
-            }
+        lags(&self.model, self.chain)
+    }
+}
+
+/// Number of correlation lags of `chain` for `model`: as given, or chosen automatically.
+///
+/// Automatic rule: a tumble law with mean cosine `g` keeps memory over `l` runs like `|g|^l`;
+/// we keep lags until `|g|^l < 1e-4` (at most [`MAX_AUTO_LAGS`]). In a box, positions and
+/// the box fold correlate consecutive runs even for uniform tumbles. Measured at
+/// `λ/L = 0.8` they alternate in sign and shrink by a factor ≈ 0.45 per lag (antipodal;
+/// faster for periodic), so a box adds [`BOX_LAGS`] lags, which leaves a tail below 1e-5
+/// of `D_bulk` (checked by `tests/drr.rs::chain_length_is_converged`). Uniform tumbles in open
+/// space are uncorrelated (the Oseen field is transverse, the mean of the next run's
+/// displacement longitudinal), so 0 lags there.
+pub fn lags(model: &Model, chain: ChainLength) -> u32 {
+    match chain {
+        ChainLength::Lags(m) => m,
+        ChainLength::Auto => {
+            let g = model.tumble.mean_cosine().abs();
+            let tumble_lags = if g < 1e-12 {
+                0
+            } else if g >= 1.0 {
+                MAX_AUTO_LAGS
+            } else {
+                ((1e-4f64).ln() / g.ln()).ceil().max(1.0) as u32
+            };
+            let box_lags = if matches!(model.domain.boundary(), Boundary::Unbounded) {
+                0
+            } else {
+                BOX_LAGS
+            };
+            (tumble_lags + box_lags).min(MAX_AUTO_LAGS)
         }
     }
 }
@@ -197,30 +188,6 @@ impl DrrResult {
         } else {
             0.0
         }
-    }
-}
-
-/// Per-block sums (journaled by `crate::ops` for resumed and sharded estimates).
-#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct BlockTally {
-    /// (long-time integrand, single-run integrand), jointly.
-    pub(crate) pair: PairTally,
-    /// Per-lag integrands `2 Δ₀·Δ_l / q`.
-    pub(crate) lags: Vec<Tally>,
-    excluded: u64,
-}
-
-impl BlockTally {
-    /// Add `o`'s sums (the merge of blocks, in index order).
-    pub fn merge(&mut self, o: &BlockTally) {
-        self.pair.merge(&o.pair);
-        if self.lags.len() < o.lags.len() {
-            self.lags.resize(o.lags.len(), Tally::default());
-        }
-        for (a, b) in self.lags.iter_mut().zip(&o.lags) {
-            a.merge(b);
-        }
-        self.excluded += o.excluded;
     }
 }
 
@@ -276,23 +243,18 @@ fn run_block_on<I: Isa>(
     block: u64,
     n: u64,
 ) -> BlockTally {
-    let mut rng = stream(cfg.seed, Purpose::DrrBlock, block);
-    let eps2 = cfg.exclusion * cfg.exclusion;
-    let domain = &cfg.domain;
+    let mut rng = stream(cfg.exec.seed, Purpose::DrrBlock, block);
+    let eps2 = cfg.model.exclusion * cfg.model.exclusion;
+    let domain = &cfg.model.domain;
     let m = chain_runs(lags);
     let mut t = BlockTally {
         lags: vec![Tally::default(); lags as usize],
         ..Default::default()
     };
-    let mut b = ChainBuf {
-        k: vec![Vector3::zeros(); m],
-        s: vec![0.0; m],
-        x: vec![Vector3::zeros(); m + 1],
-        d: vec![0.0; 3 * m + DOT_CHUNK],
-    };
+    let mut b = ChainBuf::new(m);
     let w_vertex = prop.w_ends * 2.0 / (m as f64 + 1.0);
     for _ in 0..n {
-        b.draw(cfg, &mut rng);
+        b.draw(&cfg.model, &mut rng);
         let v = b.place(prop, domain, &mut rng);
         let q = prop.w_uniform * prop.inv_volume
             + w_vertex * prop.radial_density(b.x[v].norm_squared());
@@ -310,32 +272,34 @@ fn run_block_on<I: Isa>(
 /// # Errors
 /// [`DrrError::ThreadPool`] when the worker threads cannot be started.
 pub fn estimate_drr(cfg: &DrrConfig) -> Result<DrrResult, DrrError> {
-    estimate_drr_with(cfg, &Progress::hidden())
+    estimate_drr_with(cfg, &driver::Silent)
 }
 
 /// [`estimate_drr`], reporting each finished block to `progress` and, with a relative-error
 /// target, the error reached after each round. After an interruption ([`crate::interrupt`])
 /// no block starts and the result is incomplete: callers check `interrupt::requested()`.
-/// The caller sets the total (the blocks `cost::drr_blocks` expects); it is raised when more
-/// are needed.
+/// The progress is told to expect [`drr_blocks`] blocks, or with a relative-error target
+/// the blocks of the rounds so far (a caller that knows better sets up its own [`Driver`]
+/// and calls [`estimate_drr_on`]).
 ///
 /// # Errors
 /// [`DrrError::ThreadPool`] when the worker threads cannot be started.
-pub fn estimate_drr_with(cfg: &DrrConfig, progress: &Progress) -> Result<DrrResult, DrrError> {
-    estimate_drr_hooked(cfg, progress, &BlockHooks::default())
+pub fn estimate_drr_with(
+    cfg: &DrrConfig,
+    progress: &dyn driver::Progress,
+) -> Result<DrrResult, DrrError> {
+    let d = Driver::new(cfg.exec.threads)?.progress(progress);
+    d.expect(first_expectation(&cfg.stop));
+    Ok(estimate_drr_on(cfg, &d, 0))
 }
 
-/// Blocks of a journaled estimate (`crate::ops`).
-#[derive(Default)]
-pub struct BlockHooks<'a> {
-    /// Blocks already done (from a journal): their tallies are used instead of running them
-    /// (and not reported to the progress, whose total the caller lowers by their number).
-    pub done: std::collections::BTreeMap<u64, BlockTally>,
-    /// Called with each block run here, its tally and the seconds it took (worker thread).
-    #[allow(clippy::type_complexity)]
-    pub on_done: Option<&'a (dyn Fn(u64, &BlockTally, f64) + Sync)>,
-    /// Run only these blocks (a shard; with `samples = N` only, see [`drr_blocks`]).
-    pub only: Option<std::ops::Range<u64>>,
+/// The blocks a progress report first expects: all of a fixed-sample estimate, the first
+/// round of a relative-error one.
+pub fn first_expectation(stop: &DrrStop) -> u64 {
+    match stop {
+        DrrStop::Samples(_) => drr_blocks(stop),
+        DrrStop::RelError { .. } => drr_blocks(stop).min(driver::FIRST_ROUND),
+    }
 }
 
 /// The blocks of a fixed-sample estimate (`samples = N`: `⌈N / BLOCK⌉`), or the most a
@@ -358,111 +322,51 @@ pub fn result_from_blocks(cfg: &DrrConfig, tallies: &[BlockTally], wall_s: f64) 
     finish(cfg, cfg.lags(), acc, wall_s)
 }
 
-/// [`estimate_drr_with`] with journal hooks: blocks in `hooks.done` are not run again, each
-/// block run is reported to `hooks.on_done`, and `hooks.only` restricts a fixed-sample
-/// estimate to a range of blocks. With a relative-error target the rounds are replayed
-/// exactly (their sizes depend only on the results so far), so a resumed estimate gives the
-/// same bits.
-///
-/// # Errors
-/// [`DrrError::ThreadPool`] when the worker threads cannot be started.
-pub fn estimate_drr_hooked(
-    cfg: &DrrConfig,
-    progress: &Progress,
-    hooks: &BlockHooks,
-) -> Result<DrrResult, DrrError> {
+/// The estimate on `driver`, whose units `first..first + drr_blocks(&cfg.stop)` are its
+/// blocks (unit `first + b` is block `b`, from stream `b`): the resumed ones are used, the
+/// others run (only the shard's, if the driver has one). With a relative-error target the
+/// rounds are replayed exactly (their sizes depend only on the results so far), so a resumed
+/// estimate gives the same bits. After a halt the result is incomplete (callers check
+/// [`Driver::halted`]).
+pub fn estimate_drr_on(cfg: &DrrConfig, driver: &Driver<BlockTally>, first: u64) -> DrrResult {
     let start = Instant::now();
     let lags = cfg.lags();
-    let prop = Proposal::new(cfg.domain, cfg.run_law.mean());
+    let prop = Proposal::new(cfg.model.domain, cfg.model.run_law.mean());
     // One vector path for the whole estimate (see `SimdPath::folds`).
     let path = SimdPath::detect().folds();
-    let run_blocks = |first: u64, count: u64, total: u64| -> BlockTally {
-        let parts: Vec<BlockTally> = (first..first + count)
-            .into_par_iter()
-            .filter(|b| hooks.only.as_ref().is_none_or(|r| r.contains(b)))
-            .map(|b| {
-                // Journaled blocks are not this run's work: the caller lowered the total.
-                if let Some(t) = hooks.done.get(&b) {
-                    return t.clone();
-                }
-                // An interrupted run abandons the estimate (see `crate::interrupt`).
-                if crate::interrupt::requested() {
-                    return BlockTally::default();
-                }
-                let n = (total - b * BLOCK).min(BLOCK);
-                let t0 = Instant::now();
-                let t = run_block(path, cfg, &prop, lags, b, n);
-                if let Some(f) = hooks.on_done {
-                    f(b, &t, t0.elapsed().as_secs_f64());
-                }
-                progress.inc(1);
-                t
-            })
-            .collect();
-        let mut acc = BlockTally::default();
-        for p in &parts {
-            acc.merge(p);
-        }
-        acc
+    let blocks = drr_blocks(&cfg.stop);
+    // Samples over all blocks: the last block of `samples = N` is partial.
+    let total = match cfg.stop {
+        DrrStop::Samples(n) => n,
+        DrrStop::RelError { .. } => blocks * BLOCK,
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(cfg.threads)
-        .build()
-        .map_err(|source| DrrError::ThreadPool {
-            threads: cfg.threads,
-            source,
-        })?;
-    let tally = pool.install(|| match cfg.stop {
-        DrrStop::Samples(n) => {
-            let blocks = n.div_ceil(BLOCK);
-            run_blocks(0, blocks, n)
-        }
-        DrrStop::RelError {
-            target,
-            max_samples,
-        } => {
-            let max_blocks = max_samples.div_ceil(BLOCK).max(1);
-            let mut acc = BlockTally::default();
-            let mut done = 0u64;
-            // Rounds of 8, 8, 16, 32, ... blocks, capped: the sequence depends only on the
-            // results, never on the thread count.
-            let mut round = 8u64;
-            while done < max_blocks {
-                let count = round.min(max_blocks - done);
-                let part = run_blocks(done, count, max_samples.max(BLOCK * max_blocks));
-                acc.merge(&part);
-                done += count;
-                let m = acc.pair.x.mean();
-                let se = acc.pair.x.stderr();
-                if crate::interrupt::requested()
-                    || (m != 0.0 && se.is_finite() && se <= target * m.abs())
-                {
-                    break;
-                }
-                progress.set_message(format!(
-                    "rel. error {} (target {})",
-                    crate::numfmt::sig(se / m.abs(), 2),
-                    crate::numfmt::sig(target, 2)
-                ));
-                // Double the total each round.
-                round = done.min(max_blocks - done).max(1);
-                let want = progress.done() + round;
-                if want > progress.total() {
-                    progress.set_total(want);
-                }
-            }
-            acc
-        }
-    });
-    Ok(finish(cfg, lags, tally, start.elapsed().as_secs_f64()))
+    let unit = |u: u64| {
+        let b = u - first;
+        run_block(path, cfg, &prop, lags, b, (total - b * BLOCK).min(BLOCK))
+    };
+    let tally = match cfg.stop {
+        DrrStop::Samples(_) => driver.fold(first..first + blocks, BlockTally::default(), unit),
+        DrrStop::RelError { target, .. } => driver.rounds(
+            first,
+            driver::RelError {
+                target,
+                max_units: blocks,
+            },
+            BlockTally::default(),
+            unit,
+            |t| (t.pair.x.mean(), t.pair.x.stderr()),
+        ),
+    };
+    finish(cfg, lags, tally, start.elapsed().as_secs_f64())
 }
 
 fn finish(cfg: &DrrConfig, lags: u32, t: BlockTally, wall_s: f64) -> DrrResult {
-    let kv = cfg.swimmer.kappa_over_v();
-    let tau = cfg.run_law.mean() / cfg.swimmer.speed;
+    let m = &cfg.model;
+    let kv = m.swimmer.kappa_over_v();
+    let tau = m.run_law.mean() / m.swimmer.speed;
     // D = (n / 6τ̄) (κ/V)² ∫ E[...] d³r
-    let c = cfg.density / (6.0 * tau) * kv * kv;
-    let d_bulk = cfg.swimmer.d_bulk(cfg.density);
+    let c = m.density / (6.0 * tau) * kv * kv;
+    let d_bulk = m.swimmer.d_bulk(m.density);
     let est = |x: &Tally| Estimate {
         value: x.mean(),
         stderr: x.stderr(),

@@ -9,5 +9,6 @@ pub mod chain;
 pub mod drr;
 pub mod pdf;
 pub mod pdf_invert;
+pub(crate) mod proposal;
 pub mod scan;
 pub mod split;

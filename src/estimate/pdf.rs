@@ -1,4 +1,4 @@
-//! The time-free prediction of the displacement distribution (issue 15, item 5).
+//! The time-free prediction of the displacement distribution (`stir pdf`).
 //!
 //! # What is estimated
 //! For independent swimmers of number density `n` (positions uniform, directions isotropic,
@@ -46,7 +46,10 @@
 //! `rng::stream(seed, Purpose::PdfPredictBlock, m·2³² + b)`; blocks are merged in index
 //! order, so results are identical for any thread count. Errors of `log φ` come from the
 //! per-sample spread; those of the exceedances and densities (nonlinear in `φ`) from a
-//! delete-one-group jackknife over [`GROUPS`] contiguous groups of blocks.
+//! delete-one-group jackknife over [`GROUPS`] contiguous groups of blocks. The groups are the
+//! units of a [`Driver`] (unit `m·G + g` is group `g` of time `m`, [`units`]): journaled,
+//! resumed and sharded like every estimator's blocks. Each time's pilot (which sets its `q`
+//! grid) is recomputed wherever it is needed: it is a few blocks, and deterministic.
 
 use std::time::Instant;
 
@@ -55,11 +58,15 @@ use rand::{Rng, RngExt};
 use rayon::prelude::*;
 
 use super::pdf_invert::{density_functional, exceedance_functional};
-use crate::domain::{Boundary, Domain};
+use super::proposal::{finite_or_zero, Radial};
+use crate::domain::Boundary;
+use crate::driver::{self, Driver, Exec, PoolError, Sums};
+use crate::grid::log_grid_per_decade as log_grid;
+use crate::model::Model;
 use crate::rng::{stream, Purpose};
 use crate::run::run_effect;
 use crate::stats::{jackknife, Estimate, Tally};
-use crate::swimmer::{unit_vector, RunLaw, SwimmerParams, TumbleLaw};
+use crate::swimmer::unit_vector;
 
 /// Samples per block (one random stream each).
 pub const BLOCK: u64 = 2048;
@@ -77,18 +84,19 @@ pub const Q_PER_DECADE: f64 = 200.0;
 /// Everything the prediction needs, resolved.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PdfPredictConfig {
-    /// Swimmer `(a, V, β)`.
-    pub swimmer: SwimmerParams,
-    /// Run-length law.
-    pub run_law: RunLaw,
-    /// Tumble law.
-    pub tumble: TumbleLaw,
-    /// Open space or a periodic cube (antipodal boxes are not supported).
-    pub domain: Domain,
-    /// Swimmer number density `n` (1/length³); in a box, `nL³` swimmers (rounded).
-    pub density: f64,
-    /// Exclusion radius `ε` (length, ≥ 0).
-    pub exclusion: f64,
+    /// The swimmers, laws, domain (open space or a periodic cube; antipodal boxes are not
+    /// supported), density (in a box, `nL³` swimmers, rounded) and exclusion radius.
+    pub model: Model,
+    /// The times, horizon, samples and thresholds.
+    pub params: PdfPredictParams,
+    /// Seed and threads.
+    pub exec: Exec,
+}
+
+/// What the prediction computes, besides the model: the settings of `stir pdf` that a scene
+/// does not hold (journaled with its blocks, see `crate::ops`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct PdfPredictParams {
     /// Output times (time, ≥ 0), ascending.
     pub times: Vec<f64>,
     /// Exclusion horizon `T` (time, ≥ every output time): see the module docs.
@@ -98,10 +106,6 @@ pub struct PdfPredictConfig {
     /// Thresholds `x > 0` (length); `None`: 8 per decade from `0.03/q½` to `3000/q½`, where
     /// `φ(q½) = 1/2` (per time).
     pub thresholds: Option<Vec<f64>>,
-    /// Master seed.
-    pub seed: u64,
-    /// Worker threads (0 = all cores).
-    pub threads: usize,
 }
 
 /// Why a configuration cannot be predicted.
@@ -111,14 +115,11 @@ pub enum PdfPredictError {
     #[error("the prediction supports open space and periodic boxes, not antipodal ones")]
     Antipodal,
     /// The thread pool could not be built.
-    #[error("could not start {threads} worker threads")]
-    ThreadPool {
-        /// Threads requested.
-        threads: usize,
-        /// The cause.
-        #[source]
-        source: rayon::ThreadPoolBuildError,
-    },
+    #[error(transparent)]
+    ThreadPool(#[from] PoolError),
+    /// An interruption (`crate::interrupt`) stopped the prediction before every block ran.
+    #[error("interrupted before every block of the prediction ran")]
+    Interrupted,
 }
 
 /// One threshold's prediction.
@@ -176,46 +177,6 @@ impl PdfPrediction {
     }
 }
 
-/// A radial law `g(ρ) = R/(ρ+R)²` truncated at `ρ_max`, with a uniform direction.
-#[derive(Debug, Clone, Copy)]
-struct Radial {
-    scale: f64,
-    rho_max: f64,
-    g_max: f64,
-}
-
-impl Radial {
-    fn new(scale: f64, rho_max: f64) -> Radial {
-        let scale = scale.min(rho_max).max(f64::MIN_POSITIVE);
-        let g_max = if rho_max.is_finite() {
-            rho_max / (rho_max + scale)
-        } else {
-            1.0
-        };
-        Radial {
-            scale,
-            rho_max,
-            g_max,
-        }
-    }
-
-    fn sample<R: Rng + ?Sized>(&self, rng: &mut R) -> Vector3<f64> {
-        let v = rng.random::<f64>() * self.g_max;
-        let rho = (self.scale * v / (1.0 - v)).min(self.rho_max);
-        unit_vector(rng) * rho
-    }
-
-    /// 3-D density at squared distance `rho2` (+∞ at 0, where the weight `1/q` is 0).
-    fn density(&self, rho2: f64) -> f64 {
-        let rho = rho2.sqrt();
-        if rho > self.rho_max {
-            return 0.0;
-        }
-        let r = self.scale;
-        r / ((rho + r) * (rho + r) * 4.0 * std::f64::consts::PI * rho2 * self.g_max)
-    }
-}
-
 /// One sampled run of the path: direction, length up to `t`, length examined for `ε`.
 #[derive(Debug, Clone, Copy)]
 struct PathRun {
@@ -224,9 +185,9 @@ struct PathRun {
     exam: f64,
 }
 
-/// Per-block sums at one time.
-#[derive(Debug, Clone, Default, PartialEq)]
-struct BlockSums {
+/// Sums of blocks at one time (a unit's: one jackknife group).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct BlockSums {
     /// `Σ w (cos(qΔx) − 1)` and its square, per grid point.
     f: Vec<Tally>,
     /// `Σ w Δx²`.
@@ -242,7 +203,9 @@ impl BlockSums {
             ..Default::default()
         }
     }
+}
 
+impl driver::Sums for BlockSums {
     fn merge(&mut self, o: &BlockSums) {
         for (a, b) in self.f.iter_mut().zip(&o.f) {
             a.merge(b);
@@ -269,23 +232,23 @@ struct Sampler<'a> {
 
 impl<'a> Sampler<'a> {
     fn new(cfg: &'a PdfPredictConfig, t: f64) -> Sampler<'a> {
-        let v = cfg.swimmer.speed;
+        let v = cfg.model.swimmer.speed;
         let len_t = v * t;
-        let rho_max = cfg.domain.side().map_or(f64::INFINITY, |l| 0.5 * l);
-        let ra = cfg.run_law.mean().min(len_t).min(rho_max);
+        let rho_max = cfg.model.domain.side().map_or(f64::INFINITY, |l| 0.5 * l);
+        let ra = cfg.model.run_law.mean().min(len_t).min(rho_max);
         let vertex_laws = [ra, ra / 30.0, ra / 1000.0].map(|s| Radial::new(s, rho_max));
         let w_uniform = if rho_max.is_finite() { 0.1 } else { 0.0 };
         let w_wide = 0.2 * (1.0 - w_uniform);
         Sampler {
             cfg,
             len_t,
-            len_horizon: v * cfg.horizon,
+            len_horizon: v * cfg.params.horizon,
             vertex_laws,
             rho_max,
             w_uniform,
             w_vertex: (1.0 - w_uniform - w_wide) / 3.0,
             w_wide,
-            kv: cfg.swimmer.kappa_over_v(),
+            kv: cfg.model.swimmer.kappa_over_v(),
         }
     }
 
@@ -301,7 +264,8 @@ impl<'a> Sampler<'a> {
         u.clear();
         u.push(Vector3::zeros());
         let mut k = unit_vector(rng);
-        let mut s = self.cfg.run_law.sample_residual(rng);
+        let model = &self.cfg.model;
+        let mut s = model.run_law.sample_residual(rng);
         let mut done = 0.0;
         loop {
             let left = self.len_t - done;
@@ -314,17 +278,17 @@ impl<'a> Sampler<'a> {
             runs.push(PathRun { k, len: s, exam: s });
             u.push(u[u.len() - 1] + k * s);
             done += s;
-            k = self.cfg.tumble.tumble(&k, rng);
-            s = self.cfg.run_law.sample(rng);
+            k = model.tumble.tumble(&k, rng);
+            s = model.run_law.sample(rng);
         }
     }
 
     /// One block: `n` samples from stream `index`, evaluated on grid `q`.
     fn block(&self, q: &[f64], index: u64, n: u64) -> BlockSums {
         let cfg = self.cfg;
-        let mut rng = stream(cfg.seed, Purpose::PdfPredictBlock, index);
-        let domain = &cfg.domain;
-        let eps2 = cfg.exclusion * cfg.exclusion;
+        let mut rng = stream(cfg.exec.seed, Purpose::PdfPredictBlock, index);
+        let domain = &cfg.model.domain;
+        let eps2 = cfg.model.exclusion * cfg.model.exclusion;
         let mut out = BlockSums::new(q.len());
         let (mut runs, mut u, mut p) = (Vec::new(), Vec::new(), Vec::new());
         for _ in 0..n {
@@ -397,21 +361,14 @@ impl<'a> Sampler<'a> {
     }
 }
 
-fn finite_or_zero(x: f64) -> f64 {
-    if x.is_finite() {
-        x
-    } else {
-        0.0
-    }
-}
-
 /// `log φ` from the integral `I` (per swimmer's integral over the cube or all space), and
 /// its derivative `d log φ/dI` (for the standard error).
 fn log_phi_of(cfg: &PdfPredictConfig, i: f64) -> (f64, f64) {
-    match cfg.domain.volume() {
-        None => (cfg.density * i, cfg.density),
+    let m = &cfg.model;
+    match m.domain.volume() {
+        None => (m.density * i, m.density),
         Some(vol) => {
-            let n = (cfg.density * vol).round();
+            let n = (m.density * vol).round();
             // I/V is the mean over the cube of E[cos − 1] ∈ [−2, 0]; for a symmetric Δx,
             // 1 + I/V = E cos(qΔx) of one swimmer, ≥ −1. Clamped just above −1 against
             // sampling noise, so the logarithm stays finite.
@@ -421,14 +378,6 @@ fn log_phi_of(cfg: &PdfPredictConfig, i: f64) -> (f64, f64) {
     }
 }
 
-/// Log-spaced grid from `lo` to `hi` at `per_decade` points per decade (at least 2 points).
-fn log_grid(lo: f64, hi: f64, per_decade: f64) -> Vec<f64> {
-    let n = ((hi / lo).log10() * per_decade).ceil().max(1.0) as usize;
-    (0..=n)
-        .map(|i| lo * (hi / lo).powf(i as f64 / n as f64))
-        .collect()
-}
-
 /// The prediction of a trivial case (`t = 0`, no swimmers or `κ = 0`): `Δx = 0`, so `φ = 1`,
 /// `P(|Δx| > x) = 0` and the density is 0 at every `x > 0` (a δ at 0), exactly.
 fn trivial(cfg: &PdfPredictConfig, t: f64) -> TimePrediction {
@@ -436,10 +385,12 @@ fn trivial(cfg: &PdfPredictConfig, t: f64) -> TimePrediction {
         value: 0.0,
         stderr: 0.0,
     };
+    let a = cfg.model.swimmer.radius;
     let xs = cfg
+        .params
         .thresholds
         .clone()
-        .unwrap_or_else(|| log_grid(1e-6 * cfg.swimmer.radius, cfg.swimmer.radius, 1.0));
+        .unwrap_or_else(|| log_grid(1e-6 * a, a, 1.0));
     TimePrediction {
         t,
         q: Vec::new(),
@@ -464,27 +415,84 @@ fn trivial(cfg: &PdfPredictConfig, t: f64) -> TimePrediction {
 ///
 /// # Errors
 /// [`PdfPredictError::Antipodal`] for an antipodal box, [`PdfPredictError::ThreadPool`] when
-/// the worker threads cannot be started.
+/// the worker threads cannot be started, [`PdfPredictError::Interrupted`] after an
+/// interruption.
 pub fn predict(cfg: &PdfPredictConfig) -> Result<PdfPrediction, PdfPredictError> {
-    if matches!(cfg.domain.boundary(), Boundary::Antipodal) {
+    predict_with(cfg, &driver::Silent)
+}
+
+/// [`predict`], reporting each finished group of blocks ([`units`]) to `progress`.
+///
+/// # Errors
+/// As [`predict`].
+pub fn predict_with(
+    cfg: &PdfPredictConfig,
+    progress: &dyn driver::Progress,
+) -> Result<PdfPrediction, PdfPredictError> {
+    check(cfg)?;
+    let d = Driver::new(cfg.exec.threads)?.progress(progress);
+    d.expect(units(cfg));
+    predict_on(cfg, &d).ok_or(PdfPredictError::Interrupted)
+}
+
+/// Whether `cfg`'s domain is one the prediction supports.
+///
+/// # Errors
+/// [`PdfPredictError::Antipodal`] for an antipodal box.
+pub fn check(cfg: &PdfPredictConfig) -> Result<(), PdfPredictError> {
+    if matches!(cfg.model.domain.boundary(), Boundary::Antipodal) {
         return Err(PdfPredictError::Antipodal);
     }
+    Ok(())
+}
+
+/// Blocks per time: the samples rounded up to whole blocks (at least 2, for the jackknife).
+pub fn blocks_per_time(cfg: &PdfPredictConfig) -> u64 {
+    cfg.params.samples.div_ceil(BLOCK).max(2)
+}
+
+/// Jackknife groups of blocks per time: [`GROUPS`], fewer when there are fewer blocks.
+pub fn groups_per_time(cfg: &PdfPredictConfig) -> u64 {
+    (GROUPS as u64).min(blocks_per_time(cfg))
+}
+
+/// The prediction's units of work: the [`groups_per_time`] groups `G` of every output time,
+/// unit `m·G + g` being group `g` of time `m`.
+pub fn units(cfg: &PdfPredictConfig) -> u64 {
+    cfg.params.times.len() as u64 * groups_per_time(cfg)
+}
+
+/// The prediction on `driver`, whose units are [`units`]: resumed ones are used, the shard's
+/// others run. `None` when some unit did not run here (another shard's, or a halted run): the
+/// prediction of a time needs all its groups.
+pub fn predict_on(cfg: &PdfPredictConfig, driver: &Driver<BlockSums>) -> Option<PdfPrediction> {
     let start = Instant::now();
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(cfg.threads)
-        .build()
-        .map_err(|source| PdfPredictError::ThreadPool {
-            threads: cfg.threads,
-            source,
-        })?;
-    let times = pool.install(|| {
-        cfg.times
-            .iter()
-            .enumerate()
-            .map(|(m, &t)| predict_time(cfg, m as u64, t))
-            .collect()
-    });
-    Ok(PdfPrediction {
+    let g = groups_per_time(cfg);
+    let mut times = Vec::with_capacity(cfg.params.times.len());
+    let mut complete = true;
+    for (m, &t) in cfg.params.times.iter().enumerate() {
+        let first = m as u64 * g;
+        let range = first..first + g;
+        if !driver.has_work(range.clone()) && driver.resumed().range(range.clone()).count() == 0 {
+            complete = false;
+            continue;
+        }
+        // The pilot, on the driver's pool.
+        let plan = driver.install(|| TimePlan::new(cfg, m as u64, t));
+        let groups = driver.units(range, |u| {
+            plan.as_ref()
+                .map_or_else(BlockSums::default, |p| p.group(u - first))
+        });
+        if groups.len() as u64 != g {
+            complete = false;
+            continue;
+        }
+        times.push(match &plan {
+            Some(p) => p.finish(&groups),
+            None => trivial(cfg, t),
+        });
+    }
+    complete.then(|| PdfPrediction {
         times,
         wall_s: start.elapsed().as_secs_f64(),
     })
@@ -501,123 +509,150 @@ fn run_blocks(s: &Sampler, q: &[f64], m: u64, first: u64, count: u64) -> Vec<Blo
         .collect()
 }
 
-fn predict_time(cfg: &PdfPredictConfig, m: u64, t: f64) -> TimePrediction {
-    let trivial_case = t <= 0.0
-        || cfg.density <= 0.0
-        || cfg.swimmer.kappa_over_v() == 0.0
-        || cfg
-            .domain
-            .volume()
-            .is_some_and(|v| (cfg.density * v).round() == 0.0);
-    if trivial_case {
-        return trivial(cfg, t);
-    }
-    let s = Sampler::new(cfg, t);
-    // Pilot on a coarse, wide grid (its own blocks, after the main ones' indices): the range
-    // of q where φ moves from 1 − 1e-10 to e^{−50}, and the scale q½ where φ = 1/2.
-    let unit = cfg.swimmer.kappa_over_v().abs().max(f64::MIN_POSITIVE);
-    let coarse = log_grid(1e-14 / unit, 1e14 / unit, 4.0);
-    let mut pilot = BlockSums::new(coarse.len());
-    for b in run_blocks(&s, &coarse, m, u32::MAX as u64 - PILOT_BLOCKS, PILOT_BLOCKS) {
-        pilot.merge(&b);
-    }
-    let lp: Vec<f64> = pilot
-        .f
-        .iter()
-        .map(|f| log_phi_of(cfg, f.mean()).0)
-        .collect();
-    let hi_idx = lp.iter().position(|&l| l < -50.0).unwrap_or(lp.len() - 1);
-    let lo_idx = lp[..hi_idx].iter().rposition(|&l| l > -1e-10).unwrap_or(0);
-    let half_idx = lp.iter().position(|&l| l < -std::f64::consts::LN_2);
-    let q_half = half_idx.map_or(coarse[hi_idx], |i| coarse[i]);
-    let xs = cfg
-        .thresholds
-        .clone()
-        .unwrap_or_else(|| log_grid(0.03 / q_half, 3000.0 / q_half, 8.0));
-    let x_max = xs.iter().copied().fold(0.0, f64::max);
-    let q_lo = coarse[lo_idx].min(1e-2 / x_max.max(f64::MIN_POSITIVE));
-    let q = log_grid(q_lo, coarse[hi_idx], Q_PER_DECADE);
-    // The main run: contiguous groups of blocks (the jackknife's), run in parallel, each
-    // merging its blocks in index order, so memory is GROUPS grids whatever the sample count.
-    let blocks = cfg.samples.div_ceil(BLOCK).max(2);
-    let groups = (GROUPS as u64).min(blocks);
-    let group_sums: Vec<BlockSums> = (0..groups)
-        .into_par_iter()
-        .map(|g| {
-            let mut acc = BlockSums::new(q.len());
-            for b in g * blocks / groups..(g + 1) * blocks / groups {
-                acc.merge(&s.block(&q, (m << 32) | b, BLOCK));
-            }
-            acc
+/// One output time's sampler, `q` grid and thresholds, chosen by its pilot.
+struct TimePlan<'a> {
+    cfg: &'a PdfPredictConfig,
+    /// Output time and its index.
+    t: f64,
+    m: u64,
+    sampler: Sampler<'a>,
+    q: Vec<f64>,
+    xs: Vec<f64>,
+}
+
+impl<'a> TimePlan<'a> {
+    /// The plan of time `t` (index `m`), `None` for a trivial case (see [`trivial`]).
+    fn new(cfg: &'a PdfPredictConfig, m: u64, t: f64) -> Option<TimePlan<'a>> {
+        let model = &cfg.model;
+        let trivial_case = t <= 0.0
+            || model.density <= 0.0
+            || model.swimmer.kappa_over_v() == 0.0
+            || model
+                .domain
+                .volume()
+                .is_some_and(|v| (model.density * v).round() == 0.0);
+        if trivial_case {
+            return None;
+        }
+        let s = Sampler::new(cfg, t);
+        // Pilot on a coarse, wide grid (its own blocks, after the main ones' indices): the
+        // range of q where φ moves from 1 − 1e-10 to e^{−50}, and the scale q½ where φ = 1/2.
+        let unit = model.swimmer.kappa_over_v().abs().max(f64::MIN_POSITIVE);
+        let coarse = log_grid(1e-14 / unit, 1e14 / unit, 4.0);
+        let mut pilot = BlockSums::new(coarse.len());
+        for b in run_blocks(&s, &coarse, m, u32::MAX as u64 - PILOT_BLOCKS, PILOT_BLOCKS) {
+            pilot.merge(&b);
+        }
+        let lp: Vec<f64> = pilot
+            .f
+            .iter()
+            .map(|f| log_phi_of(cfg, f.mean()).0)
+            .collect();
+        let hi_idx = lp.iter().position(|&l| l < -50.0).unwrap_or(lp.len() - 1);
+        let lo_idx = lp[..hi_idx].iter().rposition(|&l| l > -1e-10).unwrap_or(0);
+        let half_idx = lp.iter().position(|&l| l < -std::f64::consts::LN_2);
+        let q_half = half_idx.map_or(coarse[hi_idx], |i| coarse[i]);
+        let xs = cfg
+            .params
+            .thresholds
+            .clone()
+            .unwrap_or_else(|| log_grid(0.03 / q_half, 3000.0 / q_half, 8.0));
+        let x_max = xs.iter().copied().fold(0.0, f64::max);
+        let q_lo = coarse[lo_idx].min(1e-2 / x_max.max(f64::MIN_POSITIVE));
+        let q = log_grid(q_lo, coarse[hi_idx], Q_PER_DECADE);
+        Some(TimePlan {
+            cfg,
+            t,
+            m,
+            sampler: s,
+            q,
+            xs,
         })
-        .collect();
-    let mut total = BlockSums::new(q.len());
-    for g in &group_sums {
-        total.merge(g);
     }
-    let phi_of = |sums: &[f64], n: f64| -> Vec<f64> {
-        sums.iter()
-            .map(|&x| log_phi_of(cfg, x / n).0.exp())
-            .collect()
-    };
-    let total_n = total.var.n as f64;
-    let full_sums: Vec<f64> = total.f.iter().map(|f| f.sum).collect();
-    let phi = phi_of(&full_sums, total_n);
-    let loo: Vec<Vec<f64>> = group_sums
-        .iter()
-        .map(|g| {
-            let sums: Vec<f64> = full_sums.iter().zip(&g.f).map(|(a, b)| a - b.sum).collect();
-            phi_of(&sums, total_n - g.var.n as f64)
-        })
-        .collect();
-    let (_, d0) = log_phi_of(cfg, 0.0);
-    // The Gaussian reference of the inversion: the estimated variance (any fixed value is
-    // exact; this one makes the remainder O(q³)).
-    let s2_ref = finite_or_zero(d0 * total.var.mean()).max(0.0);
-    let rows = xs
-        .iter()
-        .map(|&x| {
-            let fe = exceedance_functional(&q, x, s2_ref);
-            let fd = density_functional(&q, x, s2_ref);
-            let est = |f: &super::pdf_invert::Functional| {
-                let all = f.apply(&phi);
-                let reps: Vec<f64> = loo.iter().map(|p| f.apply(p)).collect();
-                Estimate {
-                    value: all,
-                    stderr: jackknife(all, &reps).stderr,
+
+    /// Group `g` of the main run: its contiguous blocks (the jackknife's), merged in index
+    /// order, so memory is one grid per group whatever the sample count.
+    fn group(&self, g: u64) -> BlockSums {
+        let blocks = blocks_per_time(self.cfg);
+        let groups = groups_per_time(self.cfg);
+        let mut acc = BlockSums::new(self.q.len());
+        for b in g * blocks / groups..(g + 1) * blocks / groups {
+            acc.merge(&self.sampler.block(&self.q, (self.m << 32) | b, BLOCK));
+        }
+        acc
+    }
+
+    /// The prediction at this time from every group's sums, in index order.
+    fn finish(&self, group_sums: &[BlockSums]) -> TimePrediction {
+        let (cfg, q, xs) = (self.cfg, &self.q, &self.xs);
+        let mut total = BlockSums::new(q.len());
+        for g in group_sums {
+            total.merge(g);
+        }
+        let phi_of = |sums: &[f64], n: f64| -> Vec<f64> {
+            sums.iter()
+                .map(|&x| log_phi_of(cfg, x / n).0.exp())
+                .collect()
+        };
+        let total_n = total.var.n as f64;
+        let full_sums: Vec<f64> = total.f.iter().map(|f| f.sum).collect();
+        let phi = phi_of(&full_sums, total_n);
+        let loo: Vec<Vec<f64>> = group_sums
+            .iter()
+            .map(|g| {
+                let sums: Vec<f64> = full_sums.iter().zip(&g.f).map(|(a, b)| a - b.sum).collect();
+                phi_of(&sums, total_n - g.var.n as f64)
+            })
+            .collect();
+        let (_, d0) = log_phi_of(cfg, 0.0);
+        // The Gaussian reference of the inversion: the estimated variance (any fixed value is
+        // exact; this one makes the remainder O(q³)).
+        let s2_ref = finite_or_zero(d0 * total.var.mean()).max(0.0);
+        let rows = xs
+            .iter()
+            .map(|&x| {
+                let fe = exceedance_functional(q, x, s2_ref);
+                let fd = density_functional(q, x, s2_ref);
+                let est = |f: &super::pdf_invert::Functional| {
+                    let all = f.apply(&phi);
+                    let reps: Vec<f64> = loo.iter().map(|p| f.apply(p)).collect();
+                    Estimate {
+                        value: all,
+                        stderr: jackknife(all, &reps).stderr,
+                    }
+                };
+                PredRow {
+                    x,
+                    exceed: est(&fe),
+                    density: est(&fd),
                 }
-            };
-            PredRow {
-                x,
-                exceed: est(&fe),
-                density: est(&fd),
-            }
-        })
-        .collect();
-    let log_phi = total
-        .f
-        .iter()
-        .map(|f| {
-            let (v, d) = log_phi_of(cfg, f.mean());
-            Estimate {
-                value: v,
-                stderr: (d * f.stderr()).abs(),
-            }
-        })
-        .collect();
-    let var_x = Estimate {
-        value: d0 * total.var.mean(),
-        stderr: d0 * total.var.stderr(),
-    };
-    TimePrediction {
-        t,
-        phi_top: *phi.last().unwrap_or(&1.0),
-        q,
-        log_phi,
-        var_x,
-        rows,
-        samples: total.var.n,
-        runs: total.runs,
-        excluded_runs: total.excluded,
+            })
+            .collect();
+        let log_phi = total
+            .f
+            .iter()
+            .map(|f| {
+                let (v, d) = log_phi_of(cfg, f.mean());
+                Estimate {
+                    value: v,
+                    stderr: (d * f.stderr()).abs(),
+                }
+            })
+            .collect();
+        let var_x = Estimate {
+            value: d0 * total.var.mean(),
+            stderr: d0 * total.var.stderr(),
+        };
+        TimePrediction {
+            t: self.t,
+            phi_top: *phi.last().unwrap_or(&1.0),
+            q: q.clone(),
+            log_phi,
+            var_x,
+            rows,
+            samples: total.var.n,
+            runs: total.runs,
+            excluded_runs: total.excluded,
+        }
     }
 }

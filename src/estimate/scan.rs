@@ -5,9 +5,10 @@
 use serde::Serialize;
 
 use crate::domain::Domain;
-use crate::estimate::drr::{estimate_drr_with, DrrConfig, DrrError, DrrResult};
-use crate::progress::Progress;
-use crate::swimmer::RunLaw;
+use crate::driver::{self, Driver};
+use crate::estimate::drr::{
+    drr_blocks, estimate_drr_on, first_expectation, BlockTally, DrrConfig, DrrError, DrrResult,
+};
 
 /// One CSV row of `stir drr --csv` and `stir scan`. Optional fields are written empty: `box`
 /// in open space, a standard error that one sample cannot give.
@@ -56,12 +57,12 @@ impl DrrRow {
     /// The row for one configuration and its result.
     pub fn new(cfg: &DrrConfig, r: &DrrResult) -> DrrRow {
         DrrRow {
-            lambda: cfg.run_law.mean(),
-            box_side: cfg.domain.side(),
-            bc: cfg.domain.boundary().name().to_string(),
-            run_law: cfg.run_law.name().to_string(),
-            tumble: cfg.tumble.label(),
-            exclusion: cfg.exclusion,
+            lambda: cfg.model.run_law.mean(),
+            box_side: cfg.model.domain.side(),
+            bc: cfg.model.domain.boundary().name().to_string(),
+            run_law: cfg.model.run_law.name().to_string(),
+            tumble: cfg.model.tumble.label(),
+            exclusion: cfg.model.exclusion,
             chain: r.chain,
             samples: r.samples,
             d: r.d.value,
@@ -78,25 +79,10 @@ impl DrrRow {
 
 pub use crate::scene::Sweep;
 
-/// `count` log-spaced values from `lo` to `hi` inclusive (`count ≥ 1`).
-pub fn log_space(lo: f64, hi: f64, count: usize) -> Vec<f64> {
-    if count <= 1 {
-        return vec![lo];
-    }
-    let (a, b) = (lo.ln(), hi.ln());
-    (0..count)
-        .map(|i| (a + (b - a) * i as f64 / (count - 1) as f64).exp())
-        .collect()
-}
-
 /// The configuration of every point of the sweep: `base`'s swimmer, laws, density, exclusion
 /// and stopping rule, with its domain and λ replaced, in the order [`run_sweep`] runs them
 /// (conventions, then boxes, then `λ/L`).
 pub fn sweep_configs(base: &DrrConfig, sweep: &Sweep) -> Vec<DrrConfig> {
-    let with_lambda = |law: RunLaw, l: f64| match law {
-        RunLaw::Exponential(_) => RunLaw::Exponential(l),
-        _ => RunLaw::Fixed(l),
-    };
     let mut configs = Vec::new();
     match sweep {
         Sweep::Boxes {
@@ -108,8 +94,8 @@ pub fn sweep_configs(base: &DrrConfig, sweep: &Sweep) -> Vec<DrrConfig> {
                 for &l in boxes {
                     for &x in lambda_over_box {
                         let mut c = base.clone();
-                        c.domain = Domain::new(*bc, l);
-                        c.run_law = with_lambda(base.run_law, x * l);
+                        c.model.domain = Domain::new(*bc, l);
+                        c.model = c.model.with_run_length(x * l);
                         configs.push(c);
                     }
                 }
@@ -118,8 +104,8 @@ pub fn sweep_configs(base: &DrrConfig, sweep: &Sweep) -> Vec<DrrConfig> {
         Sweep::Unbounded { lambdas } => {
             for &lam in lambdas {
                 let mut c = base.clone();
-                c.domain = Domain::unbounded();
-                c.run_law = with_lambda(base.run_law, lam);
+                c.model.domain = Domain::unbounded();
+                c.model = c.model.with_run_length(lam);
                 configs.push(c);
             }
         }
@@ -133,7 +119,7 @@ pub fn sweep_configs(base: &DrrConfig, sweep: &Sweep) -> Vec<DrrConfig> {
 /// # Errors
 /// As [`crate::estimate::drr::estimate_drr`].
 pub fn run_sweep(base: &DrrConfig, sweep: &Sweep) -> Result<Vec<(DrrConfig, DrrResult)>, DrrError> {
-    run_sweep_with(base, sweep, &Progress::hidden())
+    run_sweep_with(base, sweep, &driver::Silent)
 }
 
 /// [`run_sweep`], reporting to `progress` (blocks of every point; its context names the point).
@@ -143,17 +129,35 @@ pub fn run_sweep(base: &DrrConfig, sweep: &Sweep) -> Result<Vec<(DrrConfig, DrrR
 pub fn run_sweep_with(
     base: &DrrConfig,
     sweep: &Sweep,
-    progress: &Progress,
+    progress: &dyn driver::Progress,
 ) -> Result<Vec<(DrrConfig, DrrResult)>, DrrError> {
+    let d = Driver::new(base.exec.threads)?.progress(progress);
+    let points = sweep_configs(base, sweep).len() as u64;
+    d.expect(points * first_expectation(&base.stop));
+    Ok(run_sweep_on(base, sweep, &d))
+}
+
+/// Units of each point of a sweep on a driver: the blocks of `base`'s stopping rule, every
+/// point's ([`drr_blocks`]); point `p`'s block `b` is unit `p·B + b`.
+pub fn point_units(base: &DrrConfig) -> u64 {
+    drr_blocks(&base.stop)
+}
+
+/// The sweep on `driver` (units as [`point_units`]), point after point.
+pub fn run_sweep_on(
+    base: &DrrConfig,
+    sweep: &Sweep,
+    driver: &Driver<BlockTally>,
+) -> Vec<(DrrConfig, DrrResult)> {
     let configs = sweep_configs(base, sweep);
-    let n = configs.len();
+    let (n, b) = (configs.len(), point_units(base));
     configs
         .into_iter()
         .enumerate()
         .map(|(i, c)| {
-            progress.set_context(format!("point {}/{n}", i + 1));
-            let r = estimate_drr_with(&c, progress)?;
-            Ok((c, r))
+            driver.context(format!("point {}/{n}", i + 1));
+            let r = estimate_drr_on(&c, driver, i as u64 * b);
+            (c, r)
         })
         .collect()
 }

@@ -40,18 +40,17 @@ use std::time::Instant;
 
 use nalgebra::Vector3;
 use rand::RngExt;
-use rayon::prelude::*;
 
-use super::drr::{
-    chain_runs, dot, finite_or_zero, padded, ChainBuf, DrrConfig, DrrError, Proposal, BLOCK,
-    DOT_CHUNK,
-};
+use super::chain::{chain_runs, dot, finite_or_zero, padded, ChainBuf, Proposal, DOT_CHUNK};
+use super::drr::{first_expectation, DrrError, BLOCK};
 use crate::domain::{segment_min_dist_sq, Domain};
+use crate::driver::{self, Driver, Exec};
 use crate::kernel::far_field::run_displacement;
 use crate::kernel::near_field::{drift_integrals, moving_tracer_displacement, off_surface};
 use crate::kernel::squirmer::Squirmer;
+use crate::model::Model;
 use crate::rng::{stream, Purpose};
-use crate::scene::DrrStop;
+use crate::scene::{ChainLength, DrrStop, Scene};
 use crate::simd::{dispatch, Isa, Kernel, SimdPath};
 use crate::stats::{Estimate, PairTally, Tally};
 
@@ -80,15 +79,51 @@ impl EntrainmentSettings {
 /// Everything `stir split` needs.
 #[derive(Debug, Clone, PartialEq)]
 pub struct SplitConfig {
-    /// The swimmer, laws, stopping rule, chain, seed and threads; its domain must be unbounded
-    /// and its exclusion 0 (the far field of `D_rr`).
-    pub base: DrrConfig,
+    /// The swimmer and laws; its domain must be unbounded and its exclusion 0 (the far field
+    /// of `D_rr`, [`Model::point_dipoles_in_open_space`]).
+    pub model: Model,
+    /// Stopping rule.
+    pub stop: DrrStop,
+    /// Lags of run–run correlation ([`split_lags`]).
+    pub chain: ChainLength,
     /// `R_near` (length).
     pub near_radius: f64,
     /// The near-field integrator's tolerance.
     pub tolerance: f64,
     /// `D_entr`'s quadrature.
     pub entrainment: EntrainmentSettings,
+    /// Seed and threads.
+    pub exec: Exec,
+}
+
+impl SplitConfig {
+    /// The split of a validated scene: its swimmer and laws as point dipoles in open space;
+    /// the stopping rule and chain of `[measure.split]`, else of `[measure.drr]` (which the
+    /// `stir split` flags fill), else the estimator's defaults; `R_near` and the tolerance of
+    /// its near field, else their defaults.
+    pub fn from_scene(scene: &Scene) -> SplitConfig {
+        let (stop, chain) = match (&scene.measures.split, &scene.measures.drr) {
+            (Some(m), _) => (m.stop, m.chain),
+            (None, Some(d)) => (d.stop, d.chain),
+            (None, None) => (
+                DrrStop::Samples(crate::scene::validate::DEFAULT_DRR_SAMPLES),
+                ChainLength::Auto,
+            ),
+        };
+        let nf = scene.effects.near_field.unwrap_or(crate::scene::NearField {
+            radius: crate::scene::NearField::DEFAULT_RADIUS * scene.swimmer.radius,
+            tolerance: crate::scene::NearField::DEFAULT_TOLERANCE,
+        });
+        SplitConfig {
+            model: Model::from_scene(scene).point_dipoles_in_open_space(),
+            stop,
+            chain,
+            near_radius: nf.radius,
+            tolerance: nf.tolerance,
+            entrainment: EntrainmentSettings::default_for(scene.swimmer.radius),
+            exec: Exec::from_scene(scene),
+        }
+    }
 }
 
 /// `stir split`'s result; diffusivities in units of `n V a⁴`.
@@ -185,9 +220,9 @@ impl SplitProposal {
     }
 }
 
-/// Per-block sums.
-#[derive(Debug, Clone, Default)]
-struct SplitTally {
+/// Per-block sums (journaled by `crate::ops` for resumed and sharded splits).
+#[derive(Debug, Clone, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SplitTally {
     /// (total, rr) long-time integrands, jointly.
     long: PairTally,
     near_runs: u64,
@@ -196,7 +231,7 @@ struct SplitTally {
     inside: u64,
 }
 
-impl SplitTally {
+impl driver::Sums for SplitTally {
     fn merge(&mut self, o: &SplitTally) {
         self.long.merge(&o.long);
         self.inside += o.inside;
@@ -236,8 +271,8 @@ fn run_block<I: Isa>(
     n: u64,
 ) -> SplitTally {
     let prop = &sp.base;
-    let base = &cfg.base;
-    let mut rng = stream(base.seed, Purpose::SplitBlock, block);
+    let base = &cfg.model;
+    let mut rng = stream(cfg.exec.seed, Purpose::SplitBlock, block);
     let domain = Domain::unbounded();
     let m = chain_runs(lags);
     let kv = base.swimmer.kappa_over_v();
@@ -362,10 +397,10 @@ pub fn entrainment_by_sampling(
 /// it is undone, to first order, by the next run that starts there (the source dipole's
 /// displacement `(a³/2) r/r³` does not depend on the direction), and only the lag-1 term sees
 /// that. At β = 0, λ = 3 a, `D_total` is 0.303 nVa⁴ without lags and 0.147 with 1 to 30.
-pub fn split_lags(base: &DrrConfig) -> u32 {
-    match base.chain {
-        crate::scene::ChainLength::Lags(m) => m,
-        crate::scene::ChainLength::Auto => base.lags().max(SPLIT_MIN_LAGS),
+pub fn split_lags(cfg: &SplitConfig) -> u32 {
+    match cfg.chain {
+        ChainLength::Lags(m) => m,
+        ChainLength::Auto => super::drr::lags(&cfg.model, cfg.chain).max(SPLIT_MIN_LAGS),
     }
 }
 
@@ -377,15 +412,40 @@ pub const SPLIT_MIN_LAGS: u32 = 8;
 /// # Errors
 /// [`DrrError::ThreadPool`] when the worker threads cannot be started.
 pub fn estimate_split(cfg: &SplitConfig) -> Result<SplitResult, DrrError> {
+    estimate_split_with(cfg, &driver::Silent)
+}
+
+/// [`estimate_split`], reporting each finished block to `progress` (as
+/// `super::drr::estimate_drr_with`).
+///
+/// # Errors
+/// [`DrrError::ThreadPool`] when the worker threads cannot be started.
+pub fn estimate_split_with(
+    cfg: &SplitConfig,
+    progress: &dyn driver::Progress,
+) -> Result<SplitResult, DrrError> {
+    let d = Driver::new(cfg.exec.threads)?.progress(progress);
+    d.expect(first_expectation(&cfg.stop));
+    Ok(estimate_split_on(cfg, &d, 0))
+}
+
+/// The split on `driver`, whose units `first..first + drr_blocks(&cfg.stop)` are its blocks
+/// (unit `first + b` is block `b`, from stream `b`), as `super::drr::estimate_drr_on`: resumed
+/// blocks are used, the shard's others run, a relative-error target's rounds are replayed
+/// exactly. After a halt the result is incomplete (callers check [`Driver::halted`]).
+pub fn estimate_split_on(
+    cfg: &SplitConfig,
+    driver: &Driver<SplitTally>,
+    first: u64,
+) -> SplitResult {
     let start = Instant::now();
-    let base = &cfg.base;
-    let lags = split_lags(base);
+    let lags = split_lags(cfg);
     let prop = SplitProposal::new(
-        Proposal::new(Domain::unbounded(), base.run_law.mean()),
+        Proposal::new(Domain::unbounded(), cfg.model.run_law.mean()),
         cfg.near_radius,
-        base.swimmer.radius,
+        cfg.model.swimmer.radius,
     );
-    let sq = Squirmer::new(&base.swimmer);
+    let sq = Squirmer::new(&cfg.model.swimmer);
     let path = SimdPath::detect().folds();
     struct Op<'a> {
         cfg: &'a SplitConfig,
@@ -402,71 +462,82 @@ pub fn estimate_split(cfg: &SplitConfig) -> Result<SplitResult, DrrError> {
             run_block::<I>(self.cfg, self.sq, self.prop, self.lags, self.block, self.n)
         }
     }
-    let blocks = |first: u64, count: u64, total: u64| -> SplitTally {
-        let parts: Vec<SplitTally> = (first..first + count)
-            .into_par_iter()
-            .map(|b| {
-                // An interrupted run abandons the estimate (see `crate::interrupt`).
-                if crate::interrupt::requested() {
-                    return SplitTally::default();
-                }
-                let n = (total - b * BLOCK).min(BLOCK);
-                let op = Op {
-                    cfg,
-                    sq: &sq,
-                    prop: &prop,
-                    lags,
-                    block: b,
-                    n,
-                };
-                dispatch(path, op)
-            })
-            .collect();
-        let mut acc = SplitTally::default();
-        for p in &parts {
-            acc.merge(p);
-        }
-        acc
+    let blocks = super::drr::drr_blocks(&cfg.stop);
+    // Samples over all blocks: the last block of `samples = N` is partial.
+    let total = match cfg.stop {
+        DrrStop::Samples(n) => n,
+        DrrStop::RelError { .. } => blocks * BLOCK,
     };
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(base.threads)
-        .build()
-        .map_err(|source| DrrError::ThreadPool {
-            threads: base.threads,
-            source,
-        })?;
-    let tally = pool.install(|| match base.stop {
-        DrrStop::Samples(n) => blocks(0, n.div_ceil(BLOCK), n),
-        DrrStop::RelError {
-            target,
-            max_samples,
-        } => {
-            let max_blocks = max_samples.div_ceil(BLOCK).max(1);
-            let total = max_samples.max(BLOCK * max_blocks);
-            let mut acc = SplitTally::default();
-            let (mut done, mut round) = (0u64, 8u64);
-            while done < max_blocks {
-                let count = round.min(max_blocks - done);
-                acc.merge(&blocks(done, count, total));
-                done += count;
-                let (mm, se) = (acc.long.x.mean(), acc.long.x.stderr());
-                if crate::interrupt::requested()
-                    || (mm != 0.0 && se.is_finite() && se <= target * mm.abs())
-                {
-                    break;
-                }
-                round = done.min(max_blocks - done).max(1);
+    let unit = |u: u64| {
+        let b = u - first;
+        let op = Op {
+            cfg,
+            sq: &sq,
+            prop: &prop,
+            lags,
+            block: b,
+            n: (total - b * BLOCK).min(BLOCK),
+        };
+        dispatch(path, op)
+    };
+    let tally = match cfg.stop {
+        DrrStop::Samples(_) => driver.fold(first..first + blocks, SplitTally::default(), unit),
+        DrrStop::RelError { target, .. } => driver.rounds(
+            first,
+            driver::RelError {
+                target,
+                max_units: blocks,
+            },
+            SplitTally::default(),
+            unit,
+            |t| (t.long.x.mean(), t.long.x.stderr()),
+        ),
+    };
+    finish(cfg, &sq, lags, tally, start.elapsed().as_secs_f64())
+}
+
+/// Units of each point of a split sweep on a driver: the blocks of its stopping rule
+/// ([`super::drr::drr_blocks`]); point `p`'s block `b` is unit `p·B + b`.
+pub fn point_units(cfg: &SplitConfig) -> u64 {
+    super::drr::drr_blocks(&cfg.stop)
+}
+
+/// The splits `configs` (which share one stopping rule, as [`sweep_configs`] makes them) on
+/// `driver`, point after point, units as [`point_units`].
+pub fn estimate_splits_on(
+    configs: &[SplitConfig],
+    driver: &Driver<SplitTally>,
+) -> Vec<SplitResult> {
+    let n = configs.len();
+    configs
+        .iter()
+        .enumerate()
+        .map(|(i, c)| {
+            if n > 1 {
+                driver.context(format!("point {}/{n}", i + 1));
             }
-            acc
-        }
-    });
-    Ok(finish(cfg, &sq, lags, tally, start.elapsed().as_secs_f64()))
+            estimate_split_on(c, driver, i as u64 * point_units(c))
+        })
+        .collect()
+}
+
+/// The result of blocks `tallies` (each block's, in index order) merged as the split merges
+/// them with `samples = N`, with wall time `wall_s`: how `stir merge` assembles the shards of
+/// a split.
+pub fn result_from_blocks(cfg: &SplitConfig, tallies: &[SplitTally], wall_s: f64) -> SplitResult {
+    use driver::Sums;
+    let mut acc = SplitTally::default();
+    for t in tallies {
+        acc.merge(t);
+    }
+    let sq = Squirmer::new(&cfg.model.swimmer);
+    finish(cfg, &sq, split_lags(cfg), acc, wall_s)
 }
 
 fn finish(cfg: &SplitConfig, sq: &Squirmer, lags: u32, t: SplitTally, wall_s: f64) -> SplitResult {
-    let a = cfg.base.swimmer.radius;
+    let a = cfg.model.swimmer.radius;
     // D = (n/6τ) ∫ E[...] d³r with τ = λ̄/V: in units of n V a⁴ that is E[...]/(6 λ̄ a⁴).
-    let c = 1.0 / (6.0 * cfg.base.run_law.mean() * a.powi(4));
+    let c = 1.0 / (6.0 * cfg.model.run_law.mean() * a.powi(4));
     let est = |x: &Tally| Estimate {
         value: x.mean(),
         stderr: x.stderr(),
@@ -499,21 +570,27 @@ fn finish(cfg: &SplitConfig, sq: &Squirmer, lags: u32, t: SplitTally, wall_s: f6
     }
 }
 
+/// The splits `scene` asks for: the points of its `[measure.split]` sweep, or else the one
+/// split of its model (`stir split`).
+pub fn configs_of_scene(scene: &Scene) -> Vec<SplitConfig> {
+    let base = SplitConfig::from_scene(scene);
+    match &scene.measures.split {
+        Some(m) => sweep_configs(&base, m),
+        None => vec![base],
+    }
+}
+
 /// The configurations of a `[measure.split]` sweep: every `β` of `m.betas` with every run
 /// length of `m.lambdas` (the run law's kind kept), from `base`.
 pub fn sweep_configs(base: &SplitConfig, m: &crate::scene::SplitMeasure) -> Vec<SplitConfig> {
-    use crate::swimmer::RunLaw;
     let mut v = Vec::new();
     for &beta in &m.betas {
         for &lambda in &m.lambdas {
             let mut c = base.clone();
-            c.base.swimmer.beta = beta;
-            c.base.run_law = match base.base.run_law {
-                RunLaw::Exponential(_) => RunLaw::Exponential(lambda),
-                _ => RunLaw::Fixed(lambda),
-            };
-            c.base.stop = m.stop;
-            c.base.chain = m.chain;
+            c.model.swimmer.beta = beta;
+            c.model = c.model.with_run_length(lambda);
+            c.stop = m.stop;
+            c.chain = m.chain;
             v.push(c);
         }
     }

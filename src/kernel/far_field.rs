@@ -243,12 +243,35 @@ fn lane_of<T: Real>(px: T, py: T, pz: T, kx: T, ky: T, kz: T, s: T) -> (T, T, T,
     (kx * dg + bx * dh, ky * dg + by * dh, kz * dg + bz * dh, ok)
 }
 
-/// One block of [`LANES`] lanes of the closed form into `dx, dy, dz`, lane by lane in `f64`
-/// (the compiler vectorizes the loop); returns each lane's `ok` as bit `l` of the mask.
-/// [`crate::simd::Isa::kernel_block`] of the portable and AVX2 paths.
+/// One block of [`LANES`] lanes of the closed form on vector path `I`: in one register of
+/// eight lanes where the path has one ([`Isa::WIDE`], AVX-512: [`block_wide`]), else lane by
+/// lane ([`block_lanes`]). Returns each lane's `ok` as bit `l` of the mask. `I::WIDE` is a
+/// constant, so the branch is resolved at compile time.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn block_lanes(
+fn kernel_block<I: Isa>(
+    px: &[f64; LANES],
+    py: &[f64; LANES],
+    pz: &[f64; LANES],
+    k: (f64, f64, f64),
+    s: &[f64; LANES],
+    dx: &mut [f64; LANES],
+    dy: &mut [f64; LANES],
+    dz: &mut [f64; LANES],
+) -> u8 {
+    if I::WIDE {
+        block_wide::<I>(px, py, pz, k, s, dx, dy, dz)
+    } else {
+        block_lanes(px, py, pz, k, s, dx, dy, dz)
+    }
+}
+
+/// One block of [`LANES`] lanes of the closed form into `dx, dy, dz`, lane by lane in `f64`
+/// (the compiler vectorizes the loop); returns each lane's `ok` as bit `l` of the mask.
+/// The block of the portable and AVX2 paths.
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn block_lanes(
     px: &[f64; LANES],
     py: &[f64; LANES],
     pz: &[f64; LANES],
@@ -273,7 +296,7 @@ pub(crate) fn block_lanes(
 /// formula ([`lane_of`]), the same bits.
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn block_wide<I: Isa>(
+fn block_wide<I: Isa>(
     px: &[f64; LANES],
     py: &[f64; LANES],
     pz: &[f64; LANES],
@@ -345,7 +368,7 @@ pub(crate) fn batch_with<I: Isa>(
         for (l, v) in sl.iter_mut().enumerate() {
             *v = s(o + l);
         }
-        let ok = I::kernel_block(bpx, bpy, bpz, (kx, ky, kz), &sl, bdx, bdy, bdz);
+        let ok = kernel_block::<I>(bpx, bpy, bpz, (kx, ky, kz), &sl, bdx, bdy, bdz);
         if ok != u8::MAX {
             for l in 0..LANES {
                 if ok & (1 << l) == 0 {

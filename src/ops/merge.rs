@@ -1,12 +1,17 @@
-//! `stir merge`: the journals of the shards of one run (event engine realizations, or the
-//! fast estimator's blocks), checked and assembled into the result of the run in one piece.
+//! `stir merge`: the journals of the shards of one run (event engine realizations, the
+//! estimators' blocks), checked and assembled into the result of the run in one piece.
 //!
-//! Checks, each refused with a message naming the folders: every folder holds a journal; all
-//! come from the same scene (resolved, with its seed), stir version and number of shards `N`;
-//! no shard is given twice; none of `1..N` is missing (the missing ones are named); each shard
-//! holds every realization of its range (an interrupted shard is named, with the command that
-//! finishes it). The sums are then assembled in index order ([`MsdResult::assemble`]), which
-//! gives the same bits as the run in one piece.
+//! A folder may hold several journals (`stir run` keeps one per measure: `journal.stir` and
+//! [`super::ESTIMATE_JOURNAL_FILES`]): each journal the first folder holds is merged with the
+//! same journal of the others.
+//!
+//! Checks, each refused with a message naming the folders: every folder holds the journal;
+//! all come from the same scene (resolved, with its seed and parameters), stir version and
+//! number of shards `N`; no shard is given twice; none of `1..N` is missing (the missing ones
+//! are named); each shard holds every unit of its range (an interrupted shard is named, with
+//! the command that finishes it). The sums are then assembled in index order
+//! ([`MsdResult::assemble`], or the estimator's own merge on a driver that resumes every
+//! unit and runs none), which gives the same bits as the run in one piece.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -14,9 +19,14 @@ use std::path::{Path, PathBuf};
 use serde::de::{DeserializeOwned, IgnoredAny};
 
 use super::journal::{self, Entry, Header, JournalError, JOURNAL_FILE};
-use super::{Shard, BLOCK, REALIZATION};
+use super::{Shard, BLOCK, PDF_GROUP, REALIZATION, SCAN_BLOCK, SPLIT_BLOCK};
+use crate::driver::{Driver, Exec, PoolError};
 use crate::engine::{self, EngineError, MsdResult, RealizationSums, RunRange};
 use crate::estimate::drr::{self, BlockTally, DrrConfig, DrrError, DrrResult};
+use crate::estimate::pdf::{self, BlockSums, PdfPredictConfig, PdfPredictParams, PdfPrediction};
+use crate::estimate::scan::{self, Sweep};
+use crate::estimate::split::{self, SplitConfig, SplitResult, SplitTally};
+use crate::model::Model;
 use crate::scene::{Scene, SceneError};
 
 /// Why shards cannot be merged.
@@ -26,8 +36,18 @@ pub enum MergeError {
     #[error("stir merge: no shard folders given")]
     Nothing,
     /// A folder has no journal.
-    #[error("{0}: no {JOURNAL_FILE} (not the output folder of `stir run --shard`)")]
+    #[error("{0}: no journal ({JOURNAL_FILE}; not the output folder of a run with --shard)")]
     NoJournal(String),
+    /// A folder lacks one of the first folder's journals.
+    #[error("{dir}: no {file}, which {first} holds: shards of different runs")]
+    MissingJournal {
+        /// The folder.
+        dir: String,
+        /// The journal.
+        file: String,
+        /// The first folder.
+        first: String,
+    },
     /// A journal is unreadable.
     #[error(transparent)]
     Journal(#[from] JournalError),
@@ -87,6 +107,25 @@ pub enum MergeError {
     /// The estimator refused the scene.
     #[error(transparent)]
     Drr(#[from] DrrError),
+    /// The prediction's parameters in a journal do not load.
+    #[error("{dir}: the journal's prediction parameters do not parse ({why})")]
+    Params {
+        /// The folder.
+        dir: String,
+        /// Why.
+        why: String,
+    },
+    /// The worker threads could not be started.
+    #[error(transparent)]
+    Pool(#[from] PoolError),
+    /// The merged units did not make the whole estimate.
+    #[error("{dir}: the shards' units do not make the whole {what}")]
+    Short {
+        /// The first folder.
+        dir: String,
+        /// What was merged.
+        what: &'static str,
+    },
     /// A journal of a kind this stir does not merge.
     #[error("{dir}: a journal of {kind}s, which stir merge does not know")]
     UnknownKind {
@@ -133,13 +172,64 @@ pub struct MergedDrr {
     pub header: Header,
 }
 
-/// What `stir merge` merged.
+/// Merged splits (one, or the points of a `[measure.split]` sweep).
+#[derive(Debug)]
+pub struct MergedSplit {
+    /// The scene, as the shards ran it.
+    pub scene: Scene,
+    /// The configuration of every point.
+    pub configs: Vec<SplitConfig>,
+    /// Their results (each point's wall time is the sum of its blocks' seconds).
+    pub results: Vec<SplitResult>,
+    /// Every block's journal entry, in index order.
+    pub entries: Vec<Entry<SplitTally>>,
+    /// The header of a journal of the whole run (shard `None`).
+    pub header: Header,
+}
+
+/// A merged `[measure.scan]` sweep.
+#[derive(Debug)]
+pub struct MergedScan {
+    /// The scene, as the shards ran it.
+    pub scene: Scene,
+    /// Its sweep.
+    pub sweep: Sweep,
+    /// Every point's configuration and result (wall times: the sums of its blocks' seconds).
+    pub results: Vec<(DrrConfig, DrrResult)>,
+    /// Every block's journal entry, in index order.
+    pub entries: Vec<Entry<BlockTally>>,
+    /// The header of a journal of the whole run (shard `None`).
+    pub header: Header,
+}
+
+/// A merged prediction of the displacement distribution.
+#[derive(Debug)]
+pub struct MergedPdf {
+    /// The scene, as the shards ran it.
+    pub scene: Scene,
+    /// The prediction's configuration.
+    pub cfg: PdfPredictConfig,
+    /// The prediction (its wall time is the sum of the groups' seconds).
+    pub prediction: PdfPrediction,
+    /// Every group's journal entry, in index order.
+    pub entries: Vec<Entry<BlockSums>>,
+    /// The header of a journal of the whole run (shard `None`).
+    pub header: Header,
+}
+
+/// What `stir merge` merged from one journal.
 #[derive(Debug)]
 pub enum Merged {
     /// Shards of an event-engine run.
     Msd(MergedMsd),
     /// Shards of an estimate.
     Drr(MergedDrr),
+    /// Shards of splits.
+    Split(MergedSplit),
+    /// Shards of a scan.
+    Scan(MergedScan),
+    /// Shards of a prediction.
+    Pdf(MergedPdf),
 }
 
 /// The shard of a header (`1/1` for a run in one piece).
@@ -148,34 +238,55 @@ fn shard_of(h: &Header) -> Shard {
     Shard { i, n }
 }
 
-/// Merge the shards in `dirs` (see the module docs).
-pub fn merge(dirs: &[PathBuf], quiet: bool) -> Result<Merged, MergeError> {
+/// Merge the shards in `dirs` (see the module docs): for each journal of the first folder, its
+/// file name and what it merged.
+pub fn merge(dirs: &[PathBuf], quiet: bool) -> Result<Vec<(&'static str, Merged)>, MergeError> {
     let first = dirs.first().ok_or(MergeError::Nothing)?;
-    let path = first.join(JOURNAL_FILE);
-    let kind = journal::read::<IgnoredAny>(&path)?
-        .ok_or_else(|| MergeError::NoJournal(first.display().to_string()))?
-        .header
-        .kind;
-    match kind.as_str() {
-        REALIZATION => merge_msd(dirs, quiet).map(Merged::Msd),
-        BLOCK => merge_drr(dirs).map(Merged::Drr),
-        _ => Err(MergeError::UnknownKind {
-            dir: first.display().to_string(),
-            kind,
-        }),
+    let files: Vec<&'static str> = std::iter::once(JOURNAL_FILE)
+        .chain(super::ESTIMATE_JOURNAL_FILES)
+        .filter(|f| first.join(f).exists())
+        .collect();
+    if files.is_empty() {
+        return Err(MergeError::NoJournal(first.display().to_string()));
     }
+    let mut merged = Vec::new();
+    for file in files {
+        let kind = journal::read::<IgnoredAny>(&first.join(file))?
+            .ok_or_else(|| MergeError::NoJournal(first.display().to_string()))?
+            .header
+            .kind;
+        let m = match kind.as_str() {
+            REALIZATION => merge_msd(dirs, file, quiet).map(Merged::Msd)?,
+            BLOCK => merge_drr(dirs, file).map(Merged::Drr)?,
+            SPLIT_BLOCK => merge_split(dirs, file).map(Merged::Split)?,
+            SCAN_BLOCK => merge_scan(dirs, file).map(Merged::Scan)?,
+            PDF_GROUP => merge_pdf(dirs, file).map(Merged::Pdf)?,
+            _ => {
+                return Err(MergeError::UnknownKind {
+                    dir: first.display().to_string(),
+                    kind,
+                })
+            }
+        };
+        merged.push((file, m));
+    }
+    Ok(merged)
 }
 
 /// The checked shards in `dirs`: the first header, every unit's entry in index order, and the
 /// scene.
 fn checked<T: DeserializeOwned>(
     dirs: &[PathBuf],
+    file: &str,
 ) -> Result<(Header, Vec<Entry<T>>, Scene), MergeError> {
     let mut loaded = Vec::new();
     for d in dirs {
-        let path = d.join(JOURNAL_FILE);
-        let l = journal::read::<T>(&path)?
-            .ok_or_else(|| MergeError::NoJournal(d.display().to_string()))?;
+        let path = d.join(file);
+        let l = journal::read::<T>(&path)?.ok_or_else(|| MergeError::MissingJournal {
+            dir: d.display().to_string(),
+            file: file.to_string(),
+            first: dirs[0].display().to_string(),
+        })?;
         loaded.push((d.as_path(), l));
     }
     let Some((first_dir, first)) = loaded.first() else {
@@ -190,6 +301,7 @@ fn checked<T: DeserializeOwned>(
         let same = h.kind == first_h.kind
             && h.stir_version == first_h.stir_version
             && h.scene_hash == first_h.scene_hash
+            && h.params == first_h.params
             && h.seed == first_h.seed
             && h.total == first_h.total
             && shard_of(h).n == shard_of(&first_h).n
@@ -245,7 +357,7 @@ fn checked<T: DeserializeOwned>(
         entries.extend(mine);
     }
     entries.sort_by_key(|e| e.index);
-    let label = show(&first_dir.join(JOURNAL_FILE));
+    let label = show(&first_dir.join(file));
     let scene = crate::scene::parse_str(&first_h.scene_toml, &label)?;
     let header = Header {
         shard: None,
@@ -256,8 +368,8 @@ fn checked<T: DeserializeOwned>(
 }
 
 /// Merge the shards of an event-engine run.
-fn merge_msd(dirs: &[PathBuf], quiet: bool) -> Result<MergedMsd, MergeError> {
-    let (header, mut entries, scene) = checked::<RealizationSums>(dirs)?;
+fn merge_msd(dirs: &[PathBuf], file: &str, quiet: bool) -> Result<MergedMsd, MergeError> {
+    let (header, mut entries, scene) = checked::<RealizationSums>(dirs, file)?;
     entries.retain(|e| e.sums.index == e.index);
     let plan = engine::plan_from_scene(&scene, header.seed)?;
     let spec = RunRange {
@@ -278,8 +390,8 @@ fn merge_msd(dirs: &[PathBuf], quiet: bool) -> Result<MergedMsd, MergeError> {
 }
 
 /// Merge the shards of an estimate: the blocks in index order, as the estimator merges them.
-fn merge_drr(dirs: &[PathBuf]) -> Result<MergedDrr, MergeError> {
-    let (header, entries, scene) = checked::<BlockTally>(dirs)?;
+fn merge_drr(dirs: &[PathBuf], file: &str) -> Result<MergedDrr, MergeError> {
+    let (header, entries, scene) = checked::<BlockTally>(dirs, file)?;
     let cfg = DrrConfig::from_scene(&scene)?;
     let seconds: f64 = entries.iter().map(|e| e.seconds).sum();
     let tallies: Vec<BlockTally> = entries.iter().map(|e| e.sums.clone()).collect();
@@ -288,6 +400,103 @@ fn merge_drr(dirs: &[PathBuf]) -> Result<MergedDrr, MergeError> {
         scene,
         cfg,
         result,
+        entries,
+        header,
+    })
+}
+
+/// A driver that resumes every unit of `entries` and runs none: the estimators merge on it
+/// exactly as they merged the units when they ran them.
+fn replay<S: Clone + Send + Sync>(
+    scene: &Scene,
+    entries: &[Entry<S>],
+) -> Result<Driver<'static, S>, MergeError> {
+    let done = entries.iter().map(|e| (e.index, e.sums.clone())).collect();
+    let d = Driver::new(scene.settings.threads)?.resume(done);
+    d.halt();
+    Ok(d)
+}
+
+/// The seconds of the units `first..first + count` of `entries`.
+fn seconds_of<S>(entries: &[Entry<S>], first: u64, count: u64) -> f64 {
+    entries
+        .iter()
+        .filter(|e| (first..first + count).contains(&e.index))
+        .map(|e| e.seconds)
+        .sum()
+}
+
+/// Merge the shards of splits: each point's blocks in index order, as the split merges them.
+fn merge_split(dirs: &[PathBuf], file: &str) -> Result<MergedSplit, MergeError> {
+    let (header, entries, scene) = checked::<SplitTally>(dirs, file)?;
+    let configs = split::configs_of_scene(&scene);
+    let d = replay(&scene, &entries)?;
+    let mut results = split::estimate_splits_on(&configs, &d);
+    for (p, (c, r)) in configs.iter().zip(&mut results).enumerate() {
+        let b = split::point_units(c);
+        r.wall_s = seconds_of(&entries, p as u64 * b, b);
+    }
+    Ok(MergedSplit {
+        scene,
+        configs,
+        results,
+        entries,
+        header,
+    })
+}
+
+/// Merge the shards of a scan: each point's blocks in index order, as the sweep merges them.
+fn merge_scan(dirs: &[PathBuf], file: &str) -> Result<MergedScan, MergeError> {
+    let (header, entries, scene) = checked::<BlockTally>(dirs, file)?;
+    let base = DrrConfig::from_scene(&scene)?;
+    let sweep = scene
+        .measures
+        .scan
+        .clone()
+        .ok_or_else(|| MergeError::UnknownKind {
+            dir: dirs[0].display().to_string(),
+            kind: format!("{SCAN_BLOCK} (without a [measure.scan])"),
+        })?;
+    let d = replay(&scene, &entries)?;
+    let mut results = scan::run_sweep_on(&base, &sweep, &d);
+    let b = scan::point_units(&base);
+    for (p, (_, r)) in results.iter_mut().enumerate() {
+        r.wall_s = seconds_of(&entries, p as u64 * b, b);
+    }
+    Ok(MergedScan {
+        scene,
+        sweep,
+        results,
+        entries,
+        header,
+    })
+}
+
+/// Merge the shards of a prediction: each time's groups in index order, as the prediction
+/// merges them (its pilots, which choose the grids, are recomputed: they are deterministic).
+fn merge_pdf(dirs: &[PathBuf], file: &str) -> Result<MergedPdf, MergeError> {
+    let (header, entries, scene) = checked::<BlockSums>(dirs, file)?;
+    let dir = dirs[0].display().to_string();
+    let params: PdfPredictParams =
+        serde_json::from_str(&header.params).map_err(|e| MergeError::Params {
+            dir: dir.clone(),
+            why: e.to_string(),
+        })?;
+    let cfg = PdfPredictConfig {
+        model: Model::from_scene(&scene),
+        params,
+        exec: Exec::from_scene(&scene),
+    };
+    let d = replay(&scene, &entries)?;
+    let mut prediction = pdf::predict_on(&cfg, &d).ok_or(MergeError::Short {
+        dir,
+        what: "prediction",
+    })?;
+    prediction.wall_s = entries.iter().map(|e| e.seconds).sum();
+    Ok(MergedPdf {
+        scene,
+        cfg,
+        prediction,
         entries,
         header,
     })

@@ -1,67 +1,44 @@
-//! Long runs: a journal of completed realizations in the output folder, `--resume` after an
-//! interruption, shards of one run and their exact merge.
+//! Long runs: journals of completed units in the output folder, `--resume` after an
+//! interruption, shards of one run and their exact merge, on the driver
+//! ([`crate::driver`]).
 //!
 //! - [`journal`]: the file format (checked frames, atomic appends).
 //! - [`run_journaled`]: `[measure.msd]` with a journal: each completed realization's
 //!   [`RealizationSums`] is appended as it completes; with `resume` the realizations already
 //!   in a compatible journal are skipped, and a journal of another scene, seed, version or
 //!   shard is refused.
-//! - [`Shard`]: `--shard I/N`, the `I`-th of `N` contiguous ranges of realization indices.
+//! - [`blocks`]: the same for the estimators (`stir drr`, `stir split`, `stir scan`,
+//!   `stir pdf` and their `[measure.*]` tables): their blocks are the units.
+//! - [`Shard`]: `--shard I/N`, the `I`-th of `N` contiguous ranges of unit indices.
 //! - [`merge`]: `stir merge`: the journals of the `N` shards of one run, checked (same scene
 //!   and version, each shard once and complete) and assembled into the run's result.
 //!
-//! Every realization draws from streams seeded by its index, and [`MsdResult::assemble`]
-//! orders the sums by index, so a run resumed any number of times, or split into shards and
-//! merged, gives the same bits as the run in one piece (`tests/ops.rs`).
+//! Every unit draws from streams seeded by its index, and results merge the units in index
+//! order, so a run resumed any number of times, or split into shards and merged, gives the
+//! same bits as the run in one piece (`tests/ops.rs`, `tests/ops_drr.rs`,
+//! `tests/ops_estimators.rs`).
 
 pub mod blocks;
-pub mod journal;
 pub mod merge;
 
 use std::path::Path;
-use std::sync::Mutex;
 
+pub use crate::driver::{journal, Shard};
+use crate::driver::{Journal, Opened, PoolError};
 use crate::engine::{self, EngineError, MsdResult, RealizationSums, RunRange, Supervisor};
 use crate::scene::Scene;
-use journal::{Entry, Header, JournalError, JournalWriter, JOURNAL_FILE};
+use journal::{Header, JournalError, JOURNAL_FILE};
 
-pub use blocks::{block_header, run_blocks_journaled, BlockRun, BLOCK, DRR_JOURNAL_FILE};
+pub use blocks::{
+    block_header, pdf_header, run_blocks_journaled, run_pdf_journaled, run_scan_journaled,
+    run_split_journaled, scan_header, split_header, BlockRun, Journaled, BLOCK, DRR_JOURNAL_FILE,
+    ESTIMATE_JOURNAL_FILES, PDF_GROUP, SCAN_BLOCK, SCAN_JOURNAL_FILE, SPLIT_BLOCK,
+    SPLIT_JOURNAL_FILE,
+};
 pub use merge::{merge, MergeError, Merged, MergedDrr, MergedMsd};
 
 /// What a unit of the event engine is called in a journal header.
 pub const REALIZATION: &str = "realization";
-
-/// `--shard I/N`: the `I`-th (1-based) of `N` contiguous, disjoint ranges of indices that
-/// together cover `0..R`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub struct Shard {
-    /// Which shard, `1 ≤ i ≤ n`.
-    pub i: u64,
-    /// How many.
-    pub n: u64,
-}
-
-impl Shard {
-    /// Parse `I/N` (integers, `1 ≤ I ≤ N`).
-    pub fn parse(text: &str) -> Option<Shard> {
-        let (i, n) = text.trim().split_once('/')?;
-        let (i, n) = (i.trim().parse::<u64>().ok()?, n.trim().parse::<u64>().ok()?);
-        (i >= 1 && i <= n).then_some(Shard { i, n })
-    }
-
-    /// Its indices among `0..total`: `[⌊(I−1)R/N⌋, ⌊IR/N⌋)`, so shard sizes differ by at most
-    /// one.
-    pub fn range(&self, total: u64) -> std::ops::Range<u64> {
-        let at = |k: u64| (u128::from(k) * u128::from(total) / u128::from(self.n)) as u64;
-        at(self.i - 1)..at(self.i)
-    }
-}
-
-impl std::fmt::Display for Shard {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        write!(f, "{}/{}", self.i, self.n)
-    }
-}
 
 /// Why a journaled run could not run.
 #[derive(Debug, thiserror::Error)]
@@ -75,6 +52,12 @@ pub enum OpsError {
     /// The fast estimator failed.
     #[error(transparent)]
     Drr(#[from] crate::estimate::drr::DrrError),
+    /// The prediction refused the scene or failed.
+    #[error(transparent)]
+    Pdf(#[from] crate::estimate::pdf::PdfPredictError),
+    /// The worker threads could not be started.
+    #[error(transparent)]
+    Pool(#[from] PoolError),
     /// More shards than units of work.
     #[error(
         "--shard {shard}: the run has {total} {units}s, fewer than {n} shards; use at most \
@@ -92,7 +75,7 @@ pub enum OpsError {
     /// A relative-error target cannot be split.
     #[error(
         "--shard {0}: a relative-error target stops on the error of all blocks together, so \
-         its blocks cannot be split; give a sample count (--samples) instead"
+         its blocks cannot be split; give a sample count (samples = N, or --samples) instead"
     )]
     ShardRelError(Shard),
 }
@@ -144,15 +127,18 @@ pub fn header(scene: &Scene, opts: &JournalOptions) -> Result<Header, OpsError> 
         .as_ref()
         .ok_or(EngineError::NoMsdMeasure)?
         .realizations;
-    header_for(scene, opts, REALIZATION, total)
+    header_for(scene, opts, REALIZATION, total, String::new())
 }
 
-/// The journal header of `total` units of kind `kind` of `scene` run with `opts`.
+/// The journal header of `total` units of kind `kind` of `scene` run with `opts`, with the
+/// run's settings that the scene does not hold, `params` (JSON, empty for most kinds; part of
+/// the fingerprint).
 pub(crate) fn header_for(
     scene: &Scene,
     opts: &JournalOptions,
     kind: &str,
     total: u64,
+    params: String,
 ) -> Result<Header, OpsError> {
     let range = match opts.shard {
         Some(shard) if shard.n > total => {
@@ -173,40 +159,19 @@ pub(crate) fn header_for(
         stir_version: env!("CARGO_PKG_VERSION").to_string(),
         kind: kind.to_string(),
         scene: scene.name.clone(),
-        scene_hash: scene_hash(scene, opts.seed),
+        scene_hash: if params.is_empty() {
+            scene_hash(scene, opts.seed)
+        } else {
+            let both = format!("{}\n{params}", scene_hash(scene, opts.seed));
+            format!("{:016x}", crate::output::set::fnv1a64(both.as_bytes()))
+        },
         seed: opts.seed,
         total,
         shard: opts.shard.map(|s| (s.i, s.n)),
         range: (range.start, range.end),
         scene_toml: crate::scene::to_toml(&resolved, env!("CARGO_PKG_VERSION")),
+        params,
     })
-}
-
-/// The journal at `path` for a run with header `head`: with `resume`, its valid records and a
-/// writer after them (refusing another run's journal); otherwise a new journal.
-#[allow(clippy::type_complexity)]
-pub(crate) fn open_journal<T: serde::de::DeserializeOwned>(
-    path: &Path,
-    head: &Header,
-    resume: bool,
-) -> Result<(Vec<Entry<T>>, JournalWriter, Option<String>), JournalError> {
-    if resume {
-        match journal::read::<T>(path)? {
-            Some(l) if !l.header.compatible(head) => Err(JournalError::Mismatch {
-                path: path.display().to_string(),
-                found: l.header.describe(),
-                wanted: head.describe(),
-            }),
-            Some(l) => Ok((
-                l.entries,
-                JournalWriter::append_to(path, l.valid_len)?,
-                l.dropped,
-            )),
-            None => Ok((Vec::new(), JournalWriter::create(path, head)?, None)),
-        }
-    } else {
-        Ok((Vec::new(), JournalWriter::create(path, head)?, None))
-    }
 }
 
 /// Run `scene`'s `[measure.msd]` with a journal in `dir` (which the caller holds locked, see
@@ -218,16 +183,19 @@ pub fn run_journaled(
 ) -> Result<JournaledRun, OpsError> {
     let head = header(scene, opts)?;
     let path = dir.join(JOURNAL_FILE);
-    let (mut entries, writer, dropped) =
-        open_journal::<RealizationSums>(&path, &head, opts.resume)?;
+    let Opened {
+        journal,
+        mut done,
+        dropped,
+    } = Journal::<RealizationSums>::open(&path, &head, opts.resume)?;
     let range = head.range.0..head.range.1;
-    entries.retain(|e| range.contains(&e.index) && e.sums.index == e.index);
+    done.retain(|&i, sums| sums.index == i);
     let mut sup = Supervisor::new(&progress_label(&scene.name, opts.shard));
-    sup.skip = entries.iter().map(|e| e.index).collect();
-    if !entries.is_empty() {
+    sup.skip = done.keys().copied().collect();
+    if !done.is_empty() {
         sup.context = format!(
             "{} of {} realizations from the journal",
-            entries.len(),
+            done.len(),
             range.end - range.start
         );
     }
@@ -237,27 +205,17 @@ pub fn run_journaled(
         quiet: opts.quiet,
         range: range.clone(),
     };
-    let writer = Mutex::new(writer);
     let run = engine::run_supervised(scene, &spec, &sup, |sums, seconds| {
-        let entry = Entry {
-            index: sums.index,
-            seconds,
-            sums,
-        };
-        match writer.lock() {
-            Ok(mut w) => w.append(&entry),
-            // A worker panicked while appending: the process is going down anyway.
-            Err(_) => Ok(()),
+        // The journal keeps the error for `finish`.
+        if journal.record(sums.index, sums, seconds) {
+            Ok(())
+        } else {
+            Err(())
         }
     })?;
-    if let Ok(mut w) = writer.lock() {
-        w.sync()?;
-    }
-    if let Some(e) = run.failure {
-        return Err(e.into());
-    }
-    let resumed = entries.len() as u64;
-    let mut per: Vec<RealizationSums> = entries.into_iter().map(|e| e.sums).collect();
+    journal.finish()?;
+    let resumed = done.len() as u64;
+    let mut per: Vec<RealizationSums> = done.into_values().collect();
     per.extend(run.done.into_iter().map(|(s, _)| s));
     let mut meta = run.meta;
     meta.shard = opts.shard.map(|s| (s.i, s.n));
@@ -274,31 +232,5 @@ fn progress_label(name: &str, shard: Option<Shard>) -> String {
     match shard {
         Some(s) => format!("{name} [shard {s}]"),
         None => name.to_string(),
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn shards_cover_the_range_disjointly() {
-        for total in [1u64, 2, 7, 16, 300, 1001] {
-            for n in 1..=total.min(9) {
-                let mut next = 0;
-                for i in 1..=n {
-                    let r = Shard { i, n }.range(total);
-                    assert_eq!(r.start, next);
-                    let len = r.end - r.start;
-                    assert!(len == total / n || len == total / n + 1, "{total} {i}/{n}");
-                    next = r.end;
-                }
-                assert_eq!(next, total);
-            }
-        }
-        assert_eq!(Shard::parse(" 2/4 "), Some(Shard { i: 2, n: 4 }));
-        for bad in ["0/4", "5/4", "2", "a/b", "-1/3", "1/0", ""] {
-            assert_eq!(Shard::parse(bad), None, "{bad}");
-        }
     }
 }

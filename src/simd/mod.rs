@@ -128,20 +128,6 @@ impl SimdPath {
 
 /// The vector blocks each path provides; the code between them is shared and generic.
 pub(crate) trait Isa: Copy {
-    /// The far-field closed form on one block of eight lanes: `kernel::far_field::lane_of`
-    /// lane by lane or on one 512-bit register. Returns each lane's `ok` as a bit mask.
-    #[allow(clippy::too_many_arguments)]
-    fn kernel_block(
-        px: &[f64; 8],
-        py: &[f64; 8],
-        pz: &[f64; 8],
-        k: (f64, f64, f64),
-        s: &[f64; 8],
-        dx: &mut [f64; 8],
-        dy: &mut [f64; 8],
-        dz: &mut [f64; 8],
-    ) -> u8;
-
     /// Whether this path evaluates generic 8-lane blocks in one register ([`Isa::Wide`]).
     const WIDE: bool;
 
@@ -186,19 +172,6 @@ macro_rules! lane_by_lane_isa {
             type Wide = f64;
             type WideMask = bool;
             #[inline(always)]
-            fn kernel_block(
-                px: &[f64; 8],
-                py: &[f64; 8],
-                pz: &[f64; 8],
-                k: (f64, f64, f64),
-                s: &[f64; 8],
-                dx: &mut [f64; 8],
-                dy: &mut [f64; 8],
-                dz: &mut [f64; 8],
-            ) -> u8 {
-                crate::kernel::far_field::block_lanes(px, py, pz, k, s, dx, dy, dz)
-            }
-            #[inline(always)]
             fn load(a: &[f64; 8]) -> f64 {
                 a[0]
             }
@@ -230,19 +203,6 @@ impl Isa for Avx512 {
     const WIDE: bool = true;
     type Wide = F64x8;
     type WideMask = u8;
-    #[inline(always)]
-    fn kernel_block(
-        px: &[f64; 8],
-        py: &[f64; 8],
-        pz: &[f64; 8],
-        k: (f64, f64, f64),
-        s: &[f64; 8],
-        dx: &mut [f64; 8],
-        dy: &mut [f64; 8],
-        dz: &mut [f64; 8],
-    ) -> u8 {
-        crate::kernel::far_field::block_wide::<Avx512>(px, py, pz, k, s, dx, dy, dz)
-    }
     #[inline(always)]
     fn load(a: &[f64; 8]) -> F64x8 {
         F64x8::load(a)

@@ -221,31 +221,7 @@ pub fn default_times(duration: f64) -> Vec<f64> {
     log_grid(duration.min(1.0), duration, DEFAULT_LOG_POINTS)
 }
 
-/// `points` log-spaced times from `from` to `to` (both > 0, `from ≤ to`), the last exactly
-/// `to`, sorted and deduplicated.
-pub(crate) fn log_grid(from: f64, to: f64, points: usize) -> Vec<f64> {
-    let mut v: Vec<f64> = if points <= 1 || from == to {
-        vec![from]
-    } else {
-        // `to/from` overflows for grids spanning more than the f64 range (1e-300 to 1e300),
-        // where the logarithms' difference does not (the quotient's form is kept otherwise:
-        // it is what every recorded grid was made with).
-        let q = to / from;
-        let r = if q.is_finite() {
-            q.ln()
-        } else {
-            to.ln() - from.ln()
-        };
-        // The last point is pushed below as exactly `to`.
-        (0..points - 1)
-            .map(|i| (from * (r * i as f64 / (points - 1) as f64).exp()).clamp(from, to))
-            .collect()
-    };
-    v.push(to);
-    v.sort_by(f64::total_cmp);
-    v.dedup();
-    v
-}
+pub(crate) use crate::grid::log_grid;
 
 /// Error builders bound to one file label.
 pub(super) struct Ctx<'a> {

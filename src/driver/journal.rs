@@ -1,6 +1,6 @@
-//! The journal: an append-only file of completed units of work (realizations of the event
-//! engine), kept in the output folder so that an interrupted or killed run can continue and
-//! shards of one run can be merged.
+//! The journal: an append-only file of completed units of work (the event engine's
+//! realizations, the estimators' blocks; see [`super::Journal`]), kept in the output folder so
+//! that an interrupted or killed run can continue and shards of one run can be merged.
 //!
 //! # Format (`journal.stir`, format 1)
 //! ```text
@@ -57,7 +57,8 @@ pub struct Header {
     pub format: u32,
     /// The stir version that wrote it (`CARGO_PKG_VERSION`).
     pub stir_version: String,
-    /// What a unit is: `"realization"` (the event engine, `[measure.msd]`).
+    /// What a unit is: `"realization"` (the event engine, `[measure.msd]`), `"block"` (the
+    /// fast estimator), … (see `crate::ops`).
     pub kind: String,
     /// The scene's name.
     pub scene: String,
@@ -75,17 +76,22 @@ pub struct Header {
     /// The resolved scene as run (with its thread count), so that `stir merge` needs nothing
     /// but the journals.
     pub scene_toml: String,
+    /// The settings of the run that the scene does not hold (JSON; `stir pdf`'s times and
+    /// thresholds), empty for the kinds whose scene says everything.
+    #[serde(default, skip_serializing_if = "String::is_empty")]
+    pub params: String,
 }
 
 impl Header {
     /// Whether records written under `self` belong to a run described by `other`: the same
-    /// format, version, kind, scene, seed, total, shard and range (the thread count may
-    /// differ; it changes no bit of a result).
+    /// format, version, kind, scene, parameters, seed, total, shard and range (the thread
+    /// count may differ; it changes no bit of a result).
     pub fn compatible(&self, other: &Header) -> bool {
         self.format == other.format
             && self.stir_version == other.stir_version
             && self.kind == other.kind
             && self.scene_hash == other.scene_hash
+            && self.params == other.params
             && self.seed == other.seed
             && self.total == other.total
             && self.shard == other.shard
@@ -415,6 +421,7 @@ mod tests {
             shard: None,
             range: (0, 4),
             scene_toml: String::new(),
+            params: String::new(),
         }
     }
 
