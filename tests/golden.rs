@@ -1,11 +1,14 @@
 //! Golden scenes: small scenes under `tests/golden/scenes/` whose outputs were recorded in
-//! `tests/golden/expected/<scene>/` (wall times and the vector path's name removed). Every output cell must come back bit
-//! for bit, on the vector path this CPU picks and on the portable one, so that refactors and
-//! the run-time choice of SIMD code cannot change a result unnoticed.
+//! `tests/golden/expected/<scene>/` (wall times and the vector path's name removed), and
+//! golden commands (`tests/golden/commands.toml`: the estimators run from flags) whose CSV on
+//! standard output was recorded in `tests/golden/expected/<name>/stdout.csv`. Every output cell
+//! must come back bit for bit, on the vector path this CPU picks and on the portable one, so
+//! that refactors and the run-time choice of SIMD code cannot change a result unnoticed.
 //!
 //! The expected files of the far-field scenes were written by the build of 2026-12-14 (before
 //! the engine became a loop of effects); `thermal_periodic` by the first build with the
-//! thermal clock. A column of the expected file that the binary no longer writes must be a
+//! thermal clock; `split_sweep` and the commands (`split_*`, `pdfpred_*`) by the build before
+//! the estimators ran on one driver. A column of the expected file that the binary no longer writes must be a
 //! counter that is 0 there. To record a new scene (never to silence a difference), run the
 //! binary on it and strip the `wall_s` and `simd` columns.
 
@@ -97,7 +100,7 @@ fn golden_scenes_give_the_recorded_outputs_on_every_vector_path() {
                 "{name} ({path}): {}",
                 String::from_utf8_lossy(&st.stderr)
             );
-            for file in ["msd.csv", "drr.csv", "scan.csv", "summary.csv"] {
+            for file in ["msd.csv", "drr.csv", "scan.csv", "split.csv", "summary.csv"] {
                 let e = expected.join(file);
                 if !e.exists() {
                     continue;
@@ -116,5 +119,45 @@ fn golden_scenes_give_the_recorded_outputs_on_every_vector_path() {
         }
     }
     assert!(compared >= 24, "only {compared} files compared");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+#[test]
+fn golden_commands_give_the_recorded_csv_on_every_vector_path() {
+    let dir = golden_dir();
+    let text = std::fs::read_to_string(dir.join("commands.toml")).unwrap();
+    let commands: toml::Table = toml::from_str(&text).unwrap();
+    assert!(commands.len() >= 5, "golden commands: {commands:?}");
+    let out = tempfile::tempdir().unwrap();
+    let mut failures = Vec::new();
+    for (name, c) in &commands {
+        let args: Vec<&str> = c["args"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|a| a.as_str().unwrap())
+            .collect();
+        let expected = dir.join("expected").join(name).join("stdout.csv");
+        for path in ["detect", "portable"] {
+            let mut cmd = Command::new(env!("CARGO_BIN_EXE_stir"));
+            cmd.args(&args).args(["--threads", "2"]);
+            if path == "portable" {
+                cmd.env("STIR_SIMD", "portable");
+            } else {
+                cmd.env_remove("STIR_SIMD");
+            }
+            let st = cmd.output().unwrap();
+            assert!(
+                st.status.success(),
+                "{name} ({path}): {}",
+                String::from_utf8_lossy(&st.stderr)
+            );
+            let got = out.path().join(format!("{name}-{path}.csv"));
+            std::fs::write(&got, &st.stdout).unwrap();
+            if let Err(why) = compare(&expected, &got) {
+                failures.push(format!("{name} ({path}): {why}"));
+            }
+        }
+    }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -438,8 +438,9 @@ fn four_shards_through_the_slurm_script_merge_into_the_whole_run() {
 }
 
 /// `--shard` that cannot be run is refused with exit code 2 before the output folder is
-/// created: more shards than realizations, a shard out of range, a scene with other measures
-/// than `[measure.msd]`, `--resume` or `--shard` on `stir drr` without `--out`.
+/// created: more shards than realizations, a shard out of range, a scene whose
+/// `[measure.drr]` stops on a relative error (its blocks cannot be split), `--resume` or
+/// `--shard` on `stir drr` without `--out`.
 #[test]
 fn impossible_shards_are_refused_before_the_folder_is_touched() {
     let tmp = tempfile::tempdir().unwrap();
@@ -468,7 +469,7 @@ fn impossible_shards_are_refused_before_the_folder_is_touched() {
                 "--out",
                 o,
             ],
-            "--shard splits the event engine's realizations",
+            "its blocks cannot be split",
         ),
         (vec!["drr", "--shard", "1/2"], "--out"),
         (vec!["drr", "--resume"], "--out"),

@@ -140,7 +140,9 @@ fn the_residual_error_uses_the_shared_samples() {
 }
 
 /// Hard cases: runs shorter than the body, runs of 10⁶ a, `R_near` below the radius (every run
-/// that reaches the body still counts as near) and above λ. Each gives finite output.
+/// that reaches the body still counts as near) and above λ. Each uses every sample and gives
+/// finite values and errors for all five quantities, with `D_rr` exactly 0 at β = 0 (no
+/// stresslet) and positive otherwise.
 #[test]
 fn hard_cases_give_finite_output() {
     for (beta, law, near) in [
@@ -152,8 +154,28 @@ fn hard_cases_give_finite_output() {
         (2.0, RunLaw::Fixed(10.0), 50.0),
         (-3.0, RunLaw::Fixed(3.0), 20.0),
     ] {
-        let r = split(&config(beta, law, 4_000, near, 5));
-        assert_eq!(r.samples, 4_000, "{beta} {law:?} {near}");
+        let case = format!("β = {beta}, {law:?}, R_near = {near}");
+        let r = estimate_split(&config(beta, law, 4_000, near, 5)).expect("the split runs");
+        assert_eq!(r.samples, 4_000, "{case}");
+        for (name, e) in [
+            ("d_total", r.d_total),
+            ("d_rr", r.d_rr),
+            ("d_entr", r.d_entr),
+            ("residual", r.residual),
+            ("near_part", r.near_part),
+        ] {
+            assert!(
+                e.value.is_finite() && e.stderr.is_finite() && e.stderr >= 0.0,
+                "{case}: {name} = {} ± {}",
+                e.value,
+                e.stderr
+            );
+        }
+        if beta == 0.0 {
+            assert_eq!(r.d_rr.value, 0.0, "{case}");
+        } else {
+            assert!(r.d_rr.value > 0.0, "{case}: D_rr = {}", r.d_rr.value);
+        }
     }
 }
 
