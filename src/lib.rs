@@ -12,13 +12,18 @@
 //!   shared by every estimator and engine.
 //! - [`swimmer`]: parameters `(a, V, β)`, run-length laws and tumble laws.
 //! - [`rng`], [`stats`]: index-seeded random streams; tallies and estimates.
-//! - [`scene`]: TOML → validated [`scene::Scene`].
-//! - [`estimate`]: the fast, time-free `D_rr` estimator.
+//! - [`scene`]: TOML → validated [`scene::Scene`]; [`grid`]: log-spaced grids.
+//! - [`model`]: the model every method shares, built from a scene.
+//! - [`driver`]: units of work indexed by `u64` on a pool, with progress callbacks,
+//!   interrupts, resumed units, shards, a journal of units and relative-error rounds.
+//! - [`estimate`]: the time-free estimators (`D_rr`, sweeps, the split, the displacement
+//!   distribution), on the driver.
 //! - [`engine`]: the event-driven time-domain engine.
 //! - [`output`]: atomic CSV/SVG/TOML writers; [`numfmt`]: numbers as text for files and people.
 //! - [`cost`]: the work a command will do, estimated before it starts, and its limits;
 //!   [`progress`]: progress reports on standard error; [`interrupt`]: the SIGINT/SIGTERM flag.
-//! - [`ops`]: long runs: the journal, `--resume`, shards and `stir merge`.
+//! - [`ops`]: long runs: the journaled runs of every measure, `--resume`, shards and
+//!   `stir merge`.
 
 pub mod cost;
 pub mod domain;

@@ -9,6 +9,7 @@ pub mod chain;
 pub mod drr;
 pub mod pdf;
 pub mod pdf_invert;
+mod pdf_sample;
 pub(crate) mod proposal;
 pub mod scan;
 pub mod split;

@@ -338,23 +338,7 @@ fn checked<T: DeserializeOwned>(
     }
     let mut entries = Vec::new();
     for (d, l) in loaded {
-        let h = &l.header;
-        let range = h.range.0..h.range.1;
-        let mine: Vec<_> = l
-            .entries
-            .into_iter()
-            .filter(|e| range.contains(&e.index))
-            .collect();
-        if (mine.len() as u64) < range.end - range.start {
-            return Err(MergeError::Incomplete {
-                dir: show(d),
-                shard: shard_of(h).to_string(),
-                units: h.kind.clone(),
-                have: mine.len() as u64,
-                want: range.end - range.start,
-            });
-        }
-        entries.extend(mine);
+        entries.extend(complete_shard(d, l)?);
     }
     entries.sort_by_key(|e| e.index);
     let label = show(&first_dir.join(file));
@@ -365,6 +349,28 @@ fn checked<T: DeserializeOwned>(
         ..first_h
     };
     Ok((header, entries, scene))
+}
+
+/// The entries of shard folder `dir`'s journal `l` within its range, or the error naming an
+/// incomplete shard.
+fn complete_shard<T>(dir: &Path, l: journal::Loaded<T>) -> Result<Vec<Entry<T>>, MergeError> {
+    let h = &l.header;
+    let range = h.range.0..h.range.1;
+    let mine: Vec<_> = l
+        .entries
+        .into_iter()
+        .filter(|e| range.contains(&e.index))
+        .collect();
+    if (mine.len() as u64) < range.end - range.start {
+        return Err(MergeError::Incomplete {
+            dir: dir.display().to_string(),
+            shard: shard_of(h).to_string(),
+            units: h.kind.clone(),
+            have: mine.len() as u64,
+            want: range.end - range.start,
+        });
+    }
+    Ok(mine)
 }
 
 /// Merge the shards of an event-engine run.
