@@ -1,11 +1,26 @@
 //! Log-spaced grids, the one place they are made: the scene's time and sweep grids
-//! ([`log_grid`], by number of points) and the displacement-distribution prediction's `q`
-//! grids and thresholds ([`log_grid_per_decade`], by density per decade).
+//! ([`log_grid`], by number of points), the displacement-distribution prediction's `q` grids
+//! and thresholds ([`log_grid_per_decade`], by density per decade), and the plots' curves and
+//! ticks (their steps, [`exp_step`] and [`pow_step`]).
 //!
-//! The two step differently (`from · e^{r i/(n−1)}` with `r = ln(to/from)`, against
-//! `lo · (hi/lo)^{i/n}`), so a point of one can differ from the same point of the other in the
-//! last bit; every recorded output was made with the form it has, and the grids are inputs of
-//! the results (the times of `msd.csv`, the nodes of the Filon inversion), so each keeps it.
+//! The two steps are the two roundings the recorded outputs were made with: `lo · e^{r i/n}`
+//! with `r = ln(hi/lo)` ([`exp_step`]: the scene's grids, the plots' axes) and
+//! `lo · (hi/lo)^{i/n}` ([`pow_step`]: the prediction's grids, its plots' reference curves).
+//! A point of one can differ from the same point of the other in the last bit, and the grids
+//! are inputs of the results (the times of `msd.csv`, the nodes of the Filon inversion), so
+//! each use keeps its step.
+
+/// Point `i` of `n` steps from `lo` with log-ratio `r = ln(hi/lo)`: `lo · e^{r i/n}`.
+#[inline]
+pub fn exp_step(lo: f64, r: f64, i: usize, n: usize) -> f64 {
+    lo * (r * i as f64 / n as f64).exp()
+}
+
+/// Point `i` of `n` steps from `lo` to `hi`: `lo · (hi/lo)^{i/n}`.
+#[inline]
+pub fn pow_step(lo: f64, hi: f64, i: usize, n: usize) -> f64 {
+    lo * (hi / lo).powf(i as f64 / n as f64)
+}
 
 /// `points` log-spaced values from `from` to `to` (both > 0, `from ≤ to`), the last exactly
 /// `to`, sorted and deduplicated.
@@ -24,7 +39,7 @@ pub fn log_grid(from: f64, to: f64, points: usize) -> Vec<f64> {
         };
         // The last point is pushed below as exactly `to`.
         (0..points - 1)
-            .map(|i| (from * (r * i as f64 / (points - 1) as f64).exp()).clamp(from, to))
+            .map(|i| exp_step(from, r, i, points - 1).clamp(from, to))
             .collect()
     };
     v.push(to);
@@ -38,9 +53,7 @@ pub fn log_grid(from: f64, to: f64, points: usize) -> Vec<f64> {
 /// exactly `lo`, the last `hi` to rounding.
 pub fn log_grid_per_decade(lo: f64, hi: f64, per_decade: f64) -> Vec<f64> {
     let n = ((hi / lo).log10() * per_decade).ceil().max(1.0) as usize;
-    (0..=n)
-        .map(|i| lo * (hi / lo).powf(i as f64 / n as f64))
-        .collect()
+    (0..=n).map(|i| pow_step(lo, hi, i, n)).collect()
 }
 
 #[cfg(test)]

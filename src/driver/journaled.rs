@@ -115,3 +115,49 @@ impl<S: Serialize + DeserializeOwned> Journal<S> {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::driver::journal::{FORMAT, JOURNAL_FILE};
+
+    fn header(range: (u64, u64)) -> Header {
+        Header {
+            format: FORMAT,
+            stir_version: "0.0.0".into(),
+            kind: "block".into(),
+            scene: "t".into(),
+            scene_hash: "00".into(),
+            seed: 1,
+            total: 6,
+            shard: None,
+            range,
+            scene_toml: String::new(),
+            params: String::new(),
+        }
+    }
+
+    #[test]
+    fn recorded_units_are_resumed_within_the_range_and_another_run_is_refused() {
+        let tmp = tempfile::tempdir().unwrap();
+        let p = tmp.path().join(JOURNAL_FILE);
+        let head = header((0, 6));
+        let o = Journal::<Vec<f64>>::open(&p, &head, true).unwrap();
+        assert!(o.done.is_empty() && o.dropped.is_none());
+        for i in [4u64, 1, 5] {
+            assert!(o.journal.record(i, &vec![i as f64 / 3.0], 0.25));
+        }
+        o.journal.finish().unwrap();
+        let o = Journal::<Vec<f64>>::open(&p, &head, true).unwrap();
+        let done: Vec<(u64, f64)> = o.done.iter().map(|(i, s)| (*i, s[0])).collect();
+        assert_eq!(done, [(1, 1.0 / 3.0), (4, 4.0 / 3.0), (5, 5.0 / 3.0)]);
+        drop(o);
+        let mut other = head.clone();
+        other.params = "{\"times\":[1.0]}".into();
+        let e = Journal::<Vec<f64>>::open(&p, &other, true).unwrap_err();
+        assert!(matches!(e, JournalError::Mismatch { .. }), "{e}");
+        // Without resume a new journal replaces the old one.
+        let o = Journal::<Vec<f64>>::open(&p, &other, false).unwrap();
+        assert!(o.done.is_empty());
+    }
+}

@@ -73,7 +73,9 @@ pub(crate) fn padded(n: usize) -> usize {
 }
 
 impl ChainBuf {
-    /// Buffers for chains of `m` runs.
+    /// Buffers for chains of `m` runs. Inlined, so that the block's loop sees their lengths
+    /// (without, its indexing keeps bounds checks: 2% more instructions in a box).
+    #[inline(always)]
     pub(crate) fn new(m: usize) -> ChainBuf {
         ChainBuf {
             k: vec![Vector3::zeros(); m],

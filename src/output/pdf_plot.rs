@@ -124,7 +124,7 @@ pub fn pdf_svg(plot: &PdfPlot) -> io::Result<String> {
         }
         let log_pts = |a: f64, b: f64, n: usize| -> Vec<f64> {
             (0..n)
-                .map(|i| a * (b / a).powf(i as f64 / (n - 1) as f64))
+                .map(|i| crate::grid::pow_step(a, b, i, n - 1))
                 .collect()
         };
         for (i, c) in plot.curves.iter().enumerate() {

@@ -163,7 +163,7 @@ pub(super) fn axis_range(vals: impl Iterator<Item = f64>, log: bool) -> Range<f6
 /// `n + 1` log-spaced values from `r.start` to `r.end` (both > 0).
 pub(super) fn log_space(r: Range<f64>, n: usize) -> impl Iterator<Item = f64> {
     let ln = (r.end / r.start).ln();
-    (0..=n).map(move |i| r.start * (ln * i as f64 / n as f64).exp())
+    (0..=n).map(move |i| crate::grid::exp_step(r.start, ln, i, n))
 }
 
 /// A tick label: plain between 10⁻³ and 10⁴, else `m×10ⁿ` (`10ⁿ` when `m = 1`).
