@@ -35,7 +35,9 @@ pub use blocks::{
     ESTIMATE_JOURNAL_FILES, PDF_GROUP, SCAN_BLOCK, SCAN_JOURNAL_FILE, SPLIT_BLOCK,
     SPLIT_JOURNAL_FILE,
 };
-pub use merge::{merge, MergeError, Merged, MergedDrr, MergedMsd};
+pub use merge::{
+    merge, MergeError, Merged, MergedDrr, MergedMsd, MergedPdf, MergedScan, MergedSplit,
+};
 
 /// What a unit of the event engine is called in a journal header.
 pub const REALIZATION: &str = "realization";
