@@ -1,13 +1,15 @@
 //! `stir split`: the entrainment–reorientation split in open space.
 
 use std::io::Write;
+use std::path::PathBuf;
 
-use anyhow::Result;
+use anyhow::{Context, Result};
 use clap::Args;
 use serde::Serialize;
 
-use stir::estimate::drr::DrrConfig;
-use stir::estimate::split::{estimate_split, EntrainmentSettings, SplitConfig, SplitResult};
+use stir::estimate::split::{estimate_split_on, SplitConfig, SplitResult};
+use stir::output::OutputSet;
+use stir::progress::Progress;
 use stir::scene::raw::{BcName, RawNearField, RawQuantity};
 
 use super::flags::{self, ModelArgs};
@@ -30,9 +32,27 @@ pub struct SplitArgs {
     /// Print one CSV row (with header) instead of a summary.
     #[arg(long)]
     csv: bool,
+    /// No progress report and no work estimate on standard error.
+    #[arg(long)]
+    quiet: bool,
     /// Start even when the estimated work is beyond the limits (see `stir::cost`).
     #[arg(long)]
     force: bool,
+    /// Output directory: split.csv, scene.toml and a journal of the blocks (for --resume,
+    /// --shard and `stir merge`).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Write into the output folder even when it holds files that no stir run wrote there
+    /// (outputs replace files of the same name; nothing else is touched).
+    #[arg(long, requires = "out")]
+    overwrite: bool,
+    /// Continue the split journaled in --out (a journal of another split is refused).
+    #[arg(long, requires = "out")]
+    resume: bool,
+    /// Run only shard I of N of the blocks (needs --samples: a --rel-error target cannot be
+    /// split); combine the shards' folders with `stir merge`.
+    #[arg(long, requires = "out", value_parser = super::run::parse_shard)]
+    shard: Option<stir::ops::Shard>,
 }
 
 /// One row of `stir split --csv` and of `split.csv`.
@@ -58,7 +78,7 @@ pub struct SplitRow {
 impl SplitRow {
     /// The row of `cfg`'s result `r`.
     pub fn new(cfg: &SplitConfig, r: &SplitResult) -> SplitRow {
-        let b = &cfg.base;
+        let b = &cfg.model;
         SplitRow {
             beta: b.swimmer.beta,
             lambda: b.run_law.mean(),
@@ -79,45 +99,9 @@ impl SplitRow {
     }
 }
 
-/// The split's configuration from a validated scene with a near field.
-pub fn config_from(scene: &stir::scene::Scene) -> Result<SplitConfig> {
-    // The stopping rule and the chain: `[measure.split]`'s, or `[measure.drr]`'s (which the
-    // `stir split` flags fill).
-    let (stop, chain) = match (&scene.measures.split, &scene.measures.drr) {
-        (Some(m), _) => (m.stop, m.chain),
-        (None, Some(d)) => (d.stop, d.chain),
-        (None, None) => (
-            stir::scene::DrrStop::Samples(stir::scene::validate::DEFAULT_DRR_SAMPLES),
-            stir::scene::ChainLength::Auto,
-        ),
-    };
-    let base = DrrConfig {
-        swimmer: scene.swimmer,
-        run_law: scene.run_law,
-        tumble: scene.tumble,
-        domain: stir::domain::Domain::unbounded(),
-        density: scene.suspension.density,
-        exclusion: 0.0,
-        stop,
-        chain,
-        seed: scene.settings.seed,
-        threads: scene.settings.threads,
-    };
-    let nf = scene.effects.near_field.unwrap_or(stir::scene::NearField {
-        radius: stir::scene::NearField::DEFAULT_RADIUS * scene.swimmer.radius,
-        tolerance: stir::scene::NearField::DEFAULT_TOLERANCE,
-    });
-    Ok(SplitConfig {
-        near_radius: nf.radius,
-        tolerance: nf.tolerance,
-        entrainment: EntrainmentSettings::default_for(scene.swimmer.radius),
-        base,
-    })
-}
-
 /// A readable summary: the four quantities in units of `nVa⁴` and as fractions of `D_total`.
 pub fn summary(cfg: &SplitConfig, r: &SplitResult) -> String {
-    let b = &cfg.base;
+    let b = &cfg.model;
     let frac = |x: f64| {
         if r.d_total.value != 0.0 {
             format!("{:>8.4}", x / r.d_total.value)
@@ -172,13 +156,51 @@ pub fn cmd_split(a: SplitArgs) -> Result<()> {
         tolerance: a.tolerance,
     });
     let scene = flags::validate(raw)?;
-    let cfg = config_from(&scene)?;
-    super::gate(
-        &stir::cost::estimate_split(&cfg, 1),
-        a.force,
-        "command line",
-    )?;
-    let r = estimate_split(&cfg)?;
+    let cfg = SplitConfig::from_scene(&scene);
+    let work = stir::cost::estimate_split(&cfg, 1);
+    super::gate(&work, a.force, "command line")?;
+    let progress = |label: &str| {
+        let blocks = stir::cost::stop_blocks(&cfg.stop);
+        Progress::new(label, "blocks", blocks, a.quiet)
+    };
+    let r = match &a.out {
+        Some(dir) => {
+            let opts = super::run::journal_options(&scene, a.quiet, a.resume, a.shard);
+            let configs = [cfg.clone()];
+            stir::ops::split_header(&scene, &configs, &opts)?;
+            let mut out = OutputSet::open_with(dir, a.overwrite)?;
+            super::announce(&work, cfg.exec.threads, a.quiet);
+            super::run::catch_signals();
+            let p = progress(&super::run::shard_label("split", a.shard));
+            let file = (out.dir(), stir::ops::journal::JOURNAL_FILE);
+            let run = stir::ops::run_split_journaled(&scene, &configs, file, &opts, &p)?;
+            p.finish();
+            super::run::report_journal(&run, "blocks", a.quiet);
+            if run.interrupted {
+                return Err(super::run::interrupted_estimate(dir).into());
+            }
+            let r = run
+                .result
+                .into_iter()
+                .next()
+                .context("the split gave no result")?;
+            out.write(
+                "split.csv",
+                &split_csv(&[SplitRow::new(&cfg, &r)], scene.units)?,
+            )?;
+            super::run::commit_with_scene(out, &scene)?;
+            r
+        }
+        None => {
+            super::announce(&work, cfg.exec.threads, a.quiet);
+            let p = progress("split");
+            let d = stir::driver::Driver::new(cfg.exec.threads)?.progress(&p);
+            d.expect(stir::cost::stop_blocks(&cfg.stop));
+            let r = estimate_split_on(&cfg, &d, 0);
+            p.finish();
+            r
+        }
+    };
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     let total = (r.d_total.value, r.d_total.stderr);
@@ -193,6 +215,14 @@ pub fn cmd_split(a: SplitArgs) -> Result<()> {
             if let Some(u) = units {
                 writeln!(out, "{}", u.split_summary(total.0, total.1))?;
             }
+        }
+    }
+    if let Some(dir) = &a.out {
+        if let Some(s) = a.shard {
+            writeln!(out, "shard {s}: merge the shards with `stir merge`")?;
+        }
+        if !a.csv {
+            writeln!(out, "outputs in {}", dir.display())?;
         }
     }
     Ok(())
@@ -228,36 +258,57 @@ fn beta_style(beta: f64, betas: &[f64], entr: bool) -> stir::output::Style {
     }
 }
 
-/// Run a scene's `[measure.split]` sweep: one line per point on stdout, and `split.csv` and
-/// `split.svg` staged in `out`.
-pub fn run_scene(
-    scene: &stir::scene::Scene,
-    m: &stir::scene::SplitMeasure,
-    out: &mut stir::output::OutputSet,
-) -> Result<()> {
-    use anyhow::Context;
-    use stir::output::{ratio_svg, RatioPlot, Series};
-    let base = config_from(scene)?;
-    let mut rows = Vec::new();
-    for cfg in stir::estimate::split::sweep_configs(&base, m) {
-        let r = estimate_split(&cfg)?;
-        let row = SplitRow::new(&cfg, &r);
+/// One line per point of a `[measure.split]` sweep on standard output.
+pub fn print_sweep(
+    configs: &[SplitConfig],
+    results: &[SplitResult],
+    units: Option<stir::units::Scale>,
+) {
+    for (cfg, r) in configs.iter().zip(results) {
+        let row = SplitRow::new(cfg, r);
         println!(
             "β = {:>5}  λ = {:>7}  D_total = {:>10.4} ± {:<8.2e}  D_rr = {:>8.4}  D_entr = {:>8.4}  residual = {:>10.4} ± {:<8.2e}  {:.2} s",
             row.beta, row.lambda, row.d_total, row.d_total_stderr, row.d_rr, row.d_entr,
             row.residual, row.residual_stderr, row.wall_s
         );
-        if let Some(u) = scene.units {
+        if let Some(u) = units {
             println!("{}", u.split_summary(row.d_total, row.d_total_stderr));
         }
-        rows.push(row);
     }
-    let mut csv = stir::output::csv_of(&rows)?;
-    if let Some(u) = scene.units {
-        let totals: Vec<(f64, f64)> = rows.iter().map(|r| (r.d_total, r.d_total_stderr)).collect();
-        csv = u.split_csv(&totals, &csv)?;
+}
+
+/// `split.csv`'s bytes for `rows`, with the physical columns when the scene has `units`.
+fn split_csv(rows: &[SplitRow], units: Option<stir::units::Scale>) -> Result<Vec<u8>> {
+    let csv = stir::output::csv_of(rows)?;
+    match units {
+        None => Ok(csv),
+        Some(u) => {
+            let totals: Vec<(f64, f64)> =
+                rows.iter().map(|r| (r.d_total, r.d_total_stderr)).collect();
+            Ok(u.split_csv(&totals, &csv)?)
+        }
     }
-    out.write("split.csv", &csv)?;
+}
+
+/// Stage the splits of `scene` (`configs` and their `results`) in `out`: `split.csv`, and for
+/// a `[measure.split]` sweep `split.svg`.
+pub fn stage_splits(
+    scene: &stir::scene::Scene,
+    configs: &[SplitConfig],
+    results: &[SplitResult],
+    out: &mut stir::output::OutputSet,
+) -> Result<()> {
+    use stir::output::{ratio_svg, RatioPlot, Series};
+    let rows: Vec<SplitRow> = configs
+        .iter()
+        .zip(results)
+        .map(|(c, r)| SplitRow::new(c, r))
+        .collect();
+    out.write("split.csv", &split_csv(&rows, scene.units)?)?;
+    let Some(m) = &scene.measures.split else {
+        return Ok(());
+    };
+    let near_radius = SplitConfig::from_scene(scene).near_radius;
     let mut series = Vec::new();
     for &beta in &m.betas {
         let pts = |f: &dyn Fn(&SplitRow) -> (f64, f64)| -> Vec<(f64, f64, f64)> {
@@ -294,7 +345,7 @@ pub fn run_scene(
         caption: vec![format!(
             "D_total = D_rr + D_entr + residual; R_near = {} a; error bars: one standard error \
              (the fraction's error is that of the numerator).",
-            base.near_radius / scene.swimmer.radius
+            near_radius / scene.swimmer.radius
         )],
     };
     let svg = ratio_svg(&plot).context("drawing split.svg")?;
