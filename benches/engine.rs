@@ -21,11 +21,13 @@ use nalgebra::Vector3;
 use rand::RngExt;
 use stir::domain::Domain;
 use stir::engine::{plan_from_scene, run_msd};
-use stir::engine::{simulate, KernelPass, Plan};
+use stir::engine::{EventLoop, KernelPass};
+use stir::measure::ObserverSet;
 use stir::scene::{
     Effects, FarField, Measures, MsdMeasure, RunSettings, Scene, Suspension, SuspensionKey,
 };
 use stir::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
+use stir::world::TimeLoop;
 
 fn scene(domain: Domain, n: u64, t: u64, lambda: f64, duration: f64, m: usize, r: u64) -> Scene {
     let side = domain.side().unwrap();
@@ -70,28 +72,33 @@ fn scene(domain: Domain, n: u64, t: u64, lambda: f64, duration: f64, m: usize, r
     }
 }
 
-fn bench_plan(c: &mut Criterion, group: &str, name: &str, plan: &Plan) {
-    let evals = simulate(plan, 0).counters.get("pair_evaluations");
+fn bench_plan(c: &mut Criterion, group: &str, name: &str, scene: &Scene) {
+    let plan = &plan_from_scene(scene, 1).unwrap();
+    let observers = ObserverSet::from_scene(scene);
+    let evals = EventLoop
+        .simulate(plan, 0, &observers)
+        .counters
+        .get("pair_evaluations");
     let mut g = c.benchmark_group(group);
     g.sample_size(10);
     g.throughput(Throughput::Elements(evals));
-    g.bench_function(name, |b| b.iter(|| black_box(simulate(black_box(plan), 0))));
+    g.bench_function(name, |b| {
+        b.iter(|| black_box(EventLoop.simulate(black_box(plan), 0, &observers)))
+    });
     g.finish();
 }
 
 fn engine(c: &mut Criterion) {
     // λ/L = 0.2, L = 100: runs of 20, 64 swimmers × 1024 tracers, 10 runs per swimmer.
     let loop_scene = scene(Domain::periodic(100.0), 64, 1024, 20.0, 200.0, 2, 4);
-    let plan = plan_from_scene(&loop_scene, 1).unwrap();
-    bench_plan(c, "event_loop", "periodic_λL=0.2", &plan);
+    bench_plan(c, "event_loop", "periodic_λL=0.2", &loop_scene);
 
     for (label, domain) in [
         ("periodic_λL=0.05", Domain::periodic(100.0)),
         ("antipodal_λL=0.05", Domain::antipodal(100.0)),
     ] {
         let s = scene(domain, 128, 256, 5.0, 100.0, 16, 1);
-        let plan = plan_from_scene(&s, 1).unwrap();
-        bench_plan(c, "realization", label, &plan);
+        bench_plan(c, "realization", label, &s);
     }
 
     // The README's throughput scene (`scenarios/throughput_periodic.toml`): 16 realizations of

@@ -11,9 +11,11 @@
 use std::hint::black_box;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use stir::engine::{plan_from_scene, simulate, RealizationSums};
+use stir::engine::{plan_from_scene, EventLoop, RealizationSums};
+use stir::measure::ObserverSet;
 use stir::ops::journal::{self, Entry, JournalWriter, JOURNAL_FILE};
 use stir::ops::{header, JournalOptions};
+use stir::world::TimeLoop;
 
 fn quickstart() -> stir::scene::Scene {
     let text = include_str!("../scenarios/quickstart.toml");
@@ -23,7 +25,8 @@ fn quickstart() -> stir::scene::Scene {
 fn bench(c: &mut Criterion) {
     let scene = quickstart();
     let plan = plan_from_scene(&scene, 1).unwrap();
-    let sums = simulate(&plan, 0);
+    let observers = ObserverSet::from_scene(&scene);
+    let sums = EventLoop.simulate(&plan, 0, &observers);
     let opts = JournalOptions {
         seed: 1,
         ..Default::default()
@@ -62,7 +65,7 @@ fn bench(c: &mut Criterion) {
     });
     g.sample_size(10);
     g.bench_function("quickstart_realization", |b| {
-        b.iter(|| simulate(black_box(&plan), 1))
+        b.iter(|| EventLoop.simulate(black_box(&plan), 1, &observers))
     });
     g.finish();
 }

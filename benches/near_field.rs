@@ -30,10 +30,12 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::Vector3;
 use rand::RngExt;
 use std::hint::black_box;
+use stir::engine::EventLoop;
 use stir::kernel::near_field::{moving_tracer_displacement, straight_pass, DEFAULT_TOLERANCE};
 use stir::kernel::squirmer::Squirmer;
 use stir::rng::{stream, Purpose};
 use stir::swimmer::SwimmerParams;
+use stir::world::TimeLoop;
 
 const PASSES: usize = 256;
 const LENGTH: f64 = 100.0;
@@ -139,8 +141,8 @@ impl SearchCase {
 
 fn proximity(c: &mut Criterion) {
     use stir::domain::Domain;
-    use stir::effects::far_field::{KernelPass, Proximity};
-    use stir::effects::proximity::TracerTree;
+    use stir::effects::far_field::KernelPass;
+    use stir::effects::proximity::{Proximity, TracerTree};
     let domain = Domain::periodic(SIDE);
     let path = stir::simd::SimdPath::detect();
     let mut g = c.benchmark_group("proximity");
@@ -205,10 +207,14 @@ fn engine(c: &mut Criterion) {
         );
         let scene = stir::scene::parse_str(&text, "bench").unwrap();
         let plan = stir::engine::plan_from_scene(&scene, 1).unwrap();
-        let events = stir::engine::simulate(&plan, 0).counters.get("events");
+        let observers = stir::measure::ObserverSet::from_scene(&scene);
+        let events = EventLoop
+            .simulate(&plan, 0, &observers)
+            .counters
+            .get("events");
         g.throughput(Throughput::Elements(events));
         g.bench_function(name, |b| {
-            b.iter(|| black_box(stir::engine::simulate(&plan, 0)))
+            b.iter(|| black_box(EventLoop.simulate(&plan, 0, &observers)))
         });
     }
     g.finish();

@@ -16,8 +16,10 @@ use std::hint::black_box;
 use std::time::Instant;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use stir::engine::{plan_from_scene, simulate};
+use stir::engine::{plan_from_scene, EventLoop, Plan};
+use stir::measure::ObserverSet;
 use stir::scene::{parse_str, Scene};
+use stir::world::TimeLoop;
 
 fn scene(body: &str, pdf: bool) -> Scene {
     let times = "{ log = [1.0, 100.0, 30] }";
@@ -34,18 +36,26 @@ fn scene(body: &str, pdf: bool) -> Scene {
     parse_str(&text, "benches/pdf.rs").expect("bench scene")
 }
 
+/// The plan and observers of `s`.
+fn setup(s: &Scene) -> (Plan, ObserverSet) {
+    (
+        plan_from_scene(s, 1).expect("plan"),
+        ObserverSet::from_scene(s),
+    )
+}
+
 /// Alternating runs of the two plans.
 const ROUNDS: usize = 15;
 
 /// The fastest of [`ROUNDS`] alternating runs of `without` and `with` (s).
-fn interleaved(without: &stir::engine::Plan, with: &stir::engine::Plan) -> (f64, f64) {
+fn interleaved(without: &(Plan, ObserverSet), with: &(Plan, ObserverSet)) -> (f64, f64) {
     let (mut a, mut b) = (f64::MAX, f64::MAX);
     for _ in 0..ROUNDS {
         let t = Instant::now();
-        black_box(simulate(black_box(without), 0));
+        black_box(EventLoop.simulate(black_box(&without.0), 0, &without.1));
         a = a.min(t.elapsed().as_secs_f64());
         let t = Instant::now();
-        black_box(simulate(black_box(with), 0));
+        black_box(EventLoop.simulate(black_box(&with.0), 0, &with.1));
         b = b.min(t.elapsed().as_secs_f64());
     }
     (a, b)
@@ -59,8 +69,8 @@ fn bench(c: &mut Criterion) {
                   box = 2000.0\n[suspension]\nswimmers = 27\n[tracers]\ncount = 10000\n\
                   [effects]\nfar_field = { exclusion = 0.1 }\n";
     for (name, body) in [("dense", dense), ("dilute", dilute)] {
-        let without = plan_from_scene(&scene(body, false), 1).expect("plan");
-        let with = plan_from_scene(&scene(body, true), 1).expect("plan");
+        let without = setup(&scene(body, false));
+        let with = setup(&scene(body, true));
         let (a, b) = interleaved(&without, &with);
         println!(
             "pdf_observer/{name}: fastest of {ROUNDS} interleaved runs: without {:.2} ms, with {:.2} ms, observer +{:.1} %",
@@ -73,10 +83,10 @@ fn bench(c: &mut Criterion) {
     g.sample_size(10);
     for (name, body) in [("dense", dense), ("dilute", dilute)] {
         for (label, pdf) in [("without", false), ("with", true)] {
-            let plan = plan_from_scene(&scene(body, pdf), 1).expect("plan");
-            assert_eq!(plan.pdf.is_some(), pdf);
+            let (plan, observers) = setup(&scene(body, pdf));
+            assert_eq!(observers.names().contains(&"pdf"), pdf);
             g.bench_function(format!("{name}_{label}"), |b| {
-                b.iter(|| black_box(simulate(black_box(&plan), 0)))
+                b.iter(|| black_box(EventLoop.simulate(black_box(&plan), 0, &observers)))
             });
         }
     }

@@ -22,8 +22,11 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use nalgebra::Vector3;
 use rand::RngExt;
 use stir::domain::Domain;
+use stir::effects::far_field::stresslet_stage;
 use stir::engine::{plan_from_scene, KernelPass};
-use stir::timestep::field::{soa, stresslet_stage};
+use stir::measure::ObserverSet;
+use stir::timestep::Timestep;
+use stir::world::{soa, TimeLoop};
 
 const SWIMMERS: usize = 128;
 const TRACERS: usize = 256;
@@ -104,14 +107,17 @@ fn pair_loop(c: &mut Criterion) {
         far_field = { exclusion = 1.0 }\n[measure.msd]\nduration = 20.0\ntimes = [10.0, 20.0]\n";
     let scene = stir::scene::parse_str(text, "bench.toml").unwrap();
     let plan = plan_from_scene(&scene, 1).unwrap();
-    let evals = stir::timestep::simulate(&plan, 0.1, 0)
+    let observers = ObserverSet::from_scene(&scene);
+    let stepping = Timestep { dt: 0.1 };
+    let evals = stepping
+        .simulate(&plan, 0, &observers)
         .counters
         .get("pair_evaluations");
     let mut g = c.benchmark_group("realization");
     g.sample_size(10);
     g.throughput(Throughput::Elements(evals));
     g.bench_function("timestep_dt=0.1", |b| {
-        b.iter(|| black_box(stir::timestep::simulate(black_box(&plan), 0.1, 0)))
+        b.iter(|| black_box(stepping.simulate(black_box(&plan), 0, &observers)))
     });
     g.finish();
 }

@@ -37,17 +37,13 @@
 //! [`MAX_MEMORY_BYTES`] a command is refused unless it is given `--force`. Every shipped
 //! scenario is far below: the largest, `paper_msd_25.toml` (≈ 50 s), estimates at about 5e9.
 
-use crate::domain::{Boundary, Domain};
 use crate::estimate::drr::{chain_runs, DrrConfig, BLOCK};
 use crate::estimate::scan::sweep_configs;
 use crate::numfmt::{duration, sig};
 use crate::scene::{DrrStop, MsdMethod, Scene};
 use crate::swimmer::RunLaw;
+use crate::world::EffectRegistry;
 
-/// Work units per second of wall time on the reference machine (2 cores): the event engine's
-/// pair evaluations ran at 0.85–2.6e8 /s in the README's scenes (`paper_msd_25.toml`: 4.2e9
-/// in 46 s).
-pub const UNITS_PER_SECOND: f64 = 1e8;
 /// Most work a command starts without `--force` (units): about 17 minutes on the reference
 /// machine, twenty times the largest shipped scenario.
 pub const MAX_WORK_UNITS: f64 = 1e11;
@@ -55,22 +51,6 @@ pub const MAX_WORK_UNITS: f64 = 1e11;
 /// machine's 24 GiB.
 pub const MAX_MEMORY_BYTES: f64 = 8.0 * (1u64 << 30) as f64;
 
-/// Units per event (queue, tumble, next run): measured at about 20 pair evaluations.
-pub const EVENT_UNITS: f64 = 20.0;
-/// Units per sampled run of the fast estimator with one piece (open space: 2.2–2.6e7 runs/s).
-pub const DRR_RUN_UNITS: f64 = 5.0;
-/// Units per folded piece beyond a run's first (periodic λ/L = 10: 1.8e6 runs/s of 16 pieces).
-pub const PIECE_UNITS: f64 = 3.0;
-/// Units per stresslet lane of time stepping: measured at 3.8e8 lanes/s on one core of the
-/// reference machine (quickstart, `dt = 0.2`), against [`UNITS_PER_SECOND`] on two.
-pub const STEP_LANE_UNITS: f64 = 0.25;
-/// Units per thermal increment (three normal deviates for one tracer).
-pub const THERMAL_UNITS: f64 = 2.0;
-/// Units per observation (one tracer at one output time).
-pub const OBSERVE_UNITS: f64 = 0.25;
-/// Units per histogram record of `[measure.pdf]` (one tracer at one of its times: four
-/// values binned), an upper bound from `benches/pdf.rs`.
-pub const PDF_RECORD_UNITS: f64 = 1.0;
 /// Most distinct bins one pdf histogram can hold (2 significant digits over `[0, 2⁶²]`
 /// units: `hdrhistogram` allocates 7296 counters; see `measure::pdf`).
 pub const PDF_BINS: f64 = 7296.0;
@@ -79,160 +59,14 @@ pub const PDF_DENSE_BYTES: f64 = 8.0 * PDF_BINS;
 /// The relative spread of one sample of the fast estimator assumed with `rel_error`: measured
 /// 0.9–1.5 in boxes and up to 2.05 in open space with `ε = a = λ`.
 pub const DRR_SPREAD: f64 = 2.0;
-/// Mean of `|k_x| + |k_y| + |k_z|` over directions uniform on the sphere.
-pub const MEAN_AXIS_SUM: f64 = 1.5;
 /// Bytes of one (swimmer, tracer) pair in the event engine, with the antipodal stamp.
 pub const PAIR_BYTES: f64 = 48.0;
 
-/// Work units of one integrand evaluation of `stir pdf` at one `q` (a sine and a product):
-/// measured 1.3e5 samples/s of about 1350 `q` points on the 2 cores, under load.
-pub const PDF_Q_UNITS: f64 = 0.6;
-
-/// The estimated work of a command, summed over its measures and sweep points. Counts are
-/// `f64` so that absurd scenes (1e300 events) are estimated rather than overflowing.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
-pub struct WorkEstimate {
-    /// Run ends processed by the event engine, all realizations.
-    pub events: f64,
-    /// Far-field evaluations of (run, tracer) pairs: at run ends and at output times.
-    pub pair_evaluations: f64,
-    /// Time stepping: stresslet evaluations of (swimmer, tracer) pairs, two per step.
-    pub step_lanes: f64,
-    /// Output times of `[measure.msd]` (per realization).
-    pub output_times: f64,
-    /// Observations: tracers × output times × realizations.
-    pub observations: f64,
-    /// `[measure.pdf]` histogram records: tracers × its times × realizations.
-    pub pdf_records: f64,
-    /// Thermal increments (one tracer, one step).
-    pub thermal_increments: f64,
-    /// Chains sampled by the fast estimator, all points.
-    pub samples: f64,
-    /// Runs sampled by the fast estimator, all points.
-    pub sampled_runs: f64,
-    /// Folded pieces beyond each run's first, in the estimator and the engine.
-    pub folded_pieces: f64,
-    /// Points of the fast estimator (1 for `drr`, the grid for a scan).
-    pub drr_points: f64,
-    /// Time-free prediction (`stir pdf`): evaluations of one sample's integrand at one `q`.
-    pub pdf_q_evaluations: f64,
-    /// Most memory held at once (bytes).
-    pub memory_bytes: f64,
-}
-
-impl WorkEstimate {
-    /// The weighted total in work units (see the module docs).
-    pub fn units(&self) -> f64 {
-        self.events * EVENT_UNITS
-            + self.pair_evaluations
-            + self.step_lanes * STEP_LANE_UNITS
-            + self.observations * OBSERVE_UNITS
-            + self.pdf_records * PDF_RECORD_UNITS
-            + self.thermal_increments * THERMAL_UNITS
-            + self.sampled_runs * DRR_RUN_UNITS
-            + self.folded_pieces * PIECE_UNITS
-            + self.pdf_q_evaluations * PDF_Q_UNITS
-    }
-
-    /// The estimated wall time on the reference machine (s).
-    pub fn seconds(&self) -> f64 {
-        self.units() / UNITS_PER_SECOND
-    }
-
-    /// Sum of two estimates (one command's measures); memory is the larger of the two, since
-    /// measures run one after the other.
-    pub fn plus(self, o: WorkEstimate) -> WorkEstimate {
-        WorkEstimate {
-            events: self.events + o.events,
-            pair_evaluations: self.pair_evaluations + o.pair_evaluations,
-            step_lanes: self.step_lanes + o.step_lanes,
-            output_times: self.output_times + o.output_times,
-            observations: self.observations + o.observations,
-            pdf_records: self.pdf_records + o.pdf_records,
-            thermal_increments: self.thermal_increments + o.thermal_increments,
-            samples: self.samples + o.samples,
-            sampled_runs: self.sampled_runs + o.sampled_runs,
-            folded_pieces: self.folded_pieces + o.folded_pieces,
-            drr_points: self.drr_points + o.drr_points,
-            pdf_q_evaluations: self.pdf_q_evaluations + o.pdf_q_evaluations,
-            memory_bytes: self.memory_bytes.max(o.memory_bytes),
-        }
-    }
-
-    /// The non-zero counts, e.g. `3.6e7 events, 3.9e9 pair evaluations, 40 output times`.
-    pub fn describe(&self) -> String {
-        let parts: Vec<String> = [
-            (self.events, "events"),
-            (self.pair_evaluations, "pair evaluations"),
-            (self.step_lanes, "time-step pair evaluations"),
-            (self.output_times, "output times"),
-            (self.pdf_records, "histogram records"),
-            (self.thermal_increments, "thermal increments"),
-            (self.samples, "sampled chains"),
-            (self.sampled_runs, "sampled runs"),
-            (self.folded_pieces, "folded pieces"),
-            (
-                self.pdf_q_evaluations,
-                "characteristic-function evaluations",
-            ),
-        ]
-        .iter()
-        .filter(|(v, _)| *v != 0.0)
-        .map(|(v, what)| format!("{} {what}", sig(*v, 2)))
-        .collect();
-        if parts.is_empty() {
-            "nothing to compute".into()
-        } else {
-            parts.join(", ")
-        }
-    }
-
-    /// What to change to make the work smaller: the largest contribution's keys and flags.
-    fn hint(&self) -> &'static str {
-        let terms = [
-            (
-                self.events * EVENT_UNITS
-                    + self.pair_evaluations
-                    + self.observations * 0.25
-                    + self.pdf_records * PDF_RECORD_UNITS,
-                "fewer realizations, swimmers, tracers or output times, or a shorter duration",
-            ),
-            (
-                self.step_lanes * STEP_LANE_UNITS,
-                "a larger measure.msd.timestep.dt (or method = \"events\"), fewer realizations, \
-                 swimmers or tracers, or a shorter duration",
-            ),
-            (
-                self.thermal_increments * THERMAL_UNITS,
-                "a longer effects.thermal.step or a shorter duration",
-            ),
-            (
-                self.sampled_runs * DRR_RUN_UNITS,
-                "fewer samples (samples, --samples), a larger rel_error (--rel-error), a \
-                 smaller max_samples (--max-samples) or fewer sweep points",
-            ),
-            (
-                self.folded_pieces * PIECE_UNITS,
-                "shorter runs against the box: a periodic run crosses ≈ 1.5 λ/L faces \
-                 (an antipodal one costs the same at any length)",
-            ),
-            (
-                self.pdf_q_evaluations * PDF_Q_UNITS,
-                "fewer samples (--samples) or output times (--t)",
-            ),
-        ];
-        terms
-            .iter()
-            .fold((f64::NEG_INFINITY, terms[0].1), |best, t| {
-                if t.0 > best.0 {
-                    (t.0, t.1)
-                } else {
-                    best
-                }
-            })
-            .1
-    }
-}
+pub use crate::work::{
+    extra_pieces, MsdShape, WorkEstimate, DRR_RUN_UNITS, EVENT_UNITS, MEAN_AXIS_SUM,
+    NEAR_PAIR_UNITS, OBSERVE_UNITS, PDF_Q_UNITS, PDF_RECORD_UNITS, PIECE_UNITS, STEP_LANE_UNITS,
+    THERMAL_UNITS, UNITS_PER_SECOND,
+};
 
 /// Why a command was refused before it started.
 #[derive(Debug, thiserror::Error)]
@@ -296,6 +130,11 @@ pub fn check(estimate: &WorkEstimate, force: bool, file: &str) -> Result<(), Cos
 /// `[measure.msd]`. A measure that cannot run (the estimator with straight swimmers) counts
 /// nothing; it fails on its own before any work.
 pub fn estimate_scene(scene: &Scene) -> WorkEstimate {
+    estimate_scene_with(scene, &EffectRegistry::builtin())
+}
+
+/// [`estimate_scene`] with the engine's effects from `registry`.
+pub fn estimate_scene_with(scene: &Scene, registry: &EffectRegistry) -> WorkEstimate {
     let mut w = WorkEstimate::default();
     if let Ok(cfg) = DrrConfig::from_scene(scene) {
         w = match &scene.measures.scan {
@@ -304,7 +143,7 @@ pub fn estimate_scene(scene: &Scene) -> WorkEstimate {
         };
     }
     if scene.measures.msd.is_some() {
-        w = w.plus(estimate_msd(scene));
+        w = w.plus(estimate_msd_with(scene, registry));
     }
     w
 }
@@ -324,15 +163,6 @@ pub fn estimate_split(cfg: &crate::estimate::split::SplitConfig, points: usize) 
         sampled_runs: chains * runs * SPLIT_RUN_WEIGHT,
         drr_points: points as f64,
         ..WorkEstimate::default()
-    }
-}
-
-/// Mean folded pieces beyond the first of a run of length `s` in `domain`.
-pub fn extra_pieces(domain: &Domain, s: f64) -> f64 {
-    match (domain.boundary(), domain.side()) {
-        (Boundary::Periodic, Some(l)) => MEAN_AXIS_SUM * s / l,
-        (Boundary::Antipodal, Some(l)) => (MEAN_AXIS_SUM * s / l).min(2.0),
-        _ => 0.0,
     }
 }
 
@@ -420,11 +250,20 @@ pub fn estimate_sweep(base: &DrrConfig, sweep: &crate::scene::Sweep) -> WorkEsti
         .fold(WorkEstimate::default(), WorkEstimate::plus)
 }
 
-/// The event engine on `scene`'s `[measure.msd]` (nothing without one, or outside a box).
+/// The event engine on `scene`'s `[measure.msd]` (nothing without one, or outside a box), with
+/// the built-in effects.
 pub fn estimate_msd(scene: &Scene) -> WorkEstimate {
+    estimate_msd_with(scene, &EffectRegistry::builtin())
+}
+
+/// [`estimate_msd`] with the effects of `registry`: the loop's own work (events, observations,
+/// memory), each effect's share ([`crate::world::EffectSpec::work`]) and the pdf histograms'.
+pub fn estimate_msd_with(scene: &Scene, registry: &EffectRegistry) -> WorkEstimate {
     let (Some(m), Some(side)) = (&scene.measures.msd, scene.domain.side()) else {
         return WorkEstimate::default();
     };
+    let effects = registry.configure(scene);
+    let swimmer_effects = effects.iter().any(|e| e.uses_swimmers());
     let r = m.realizations as f64;
     let n = scene.suspension.swimmers.unwrap_or(0) as f64;
     let t = scene.tracers as f64;
@@ -432,79 +271,54 @@ pub fn estimate_msd(scene: &Scene) -> WorkEstimate {
     let t_last = m.times.last().copied().unwrap_or(0.0);
     let speed = scene.swimmer.speed;
     let tau = scene.run_law.mean() / speed;
-    let domain = &scene.domain;
+    // Swimmers are drawn, and their runs processed, only with a swimmer effect and tracers to
+    // act on; straight swimmers (`law = "infinite"`) end no run, counted as their first runs.
+    let events = match scene.run_law {
+        _ if !(swimmer_effects && n > 0.0 && t > 0.0) => 0.0,
+        RunLaw::Infinite => r * n,
+        _ => r * n * (t_last / tau + 1.0),
+    };
+    let steps = match m.method {
+        // Per realization: the grid steps, cut once more at every output time.
+        MsdMethod::Timestep { dt } => r * ((t_last / dt).ceil() + k),
+        MsdMethod::Events => 0.0,
+    };
+    let shape = MsdShape {
+        realizations: r,
+        swimmers: n,
+        tracers: t,
+        times: m.times.clone(),
+        side,
+        domain: scene.domain,
+        speed,
+        run_law: scene.run_law,
+        method: m.method,
+        events,
+        steps,
+        hand_offs: effects
+            .iter()
+            .filter_map(|e| e.hand_off())
+            .map(|h| h.radius)
+            .collect(),
+    };
     let mut w = WorkEstimate {
         output_times: k,
         observations: r * t * k,
+        events,
         ..Default::default()
     };
-    // Swimmers are drawn, and their runs evaluated, only with tracers to act on. Counted
-    // whatever the effects (an upper bound for a scene with thermal noise alone).
-    if n > 0.0 && t > 0.0 {
-        let (events, split_extra) = match scene.run_law {
-            RunLaw::Infinite => {
-                // One run from t = 0: at output time t_m it is V t_m long.
-                let extra: f64 = m
-                    .times
-                    .iter()
-                    .map(|&tm| extra_pieces(domain, speed * tm))
-                    .sum();
-                (r * n, r * n * t * extra)
-            }
-            law => (
-                r * n * (t_last / tau + 1.0),
-                // The run in progress at an output time is half a run long on average.
-                r * n * t * k * extra_pieces(domain, 0.5 * law.mean()),
-            ),
-        };
-        let at_ends = if matches!(scene.run_law, RunLaw::Infinite) {
-            0.0
-        } else {
-            events * t
-        };
-        w.events = events;
-        w.pair_evaluations = at_ends + r * n * t * k;
-        w.folded_pieces = at_ends * extra_pieces(domain, scene.run_law.mean()) + split_extra;
+    for e in &effects {
+        w = w.plus(e.work(&shape));
     }
-    if let Some(th) = scene.effects.thermal {
-        let h = th
-            .step
-            .unwrap_or(if tau.is_finite() { tau } else { side / speed })
-            .min(t_last);
-        if h > 0.0 {
-            w.thermal_increments = r * t * (t_last / h).ceil();
-        }
-    }
-    if let MsdMethod::Timestep { dt } = m.method {
-        // Per realization: the grid steps, cut once more at every output time; a run end
-        // inside a step costs four single-swimmer passes.
-        let steps = r * ((t_last / dt).ceil() + k);
-        w.step_lanes = if scene.effects.far_field.is_some() && t > 0.0 {
-            2.0 * steps * n * t + 4.0 * w.events * t
-        } else {
-            0.0
-        };
-        // The classification at each run start replaces the event engine's evaluations.
-        w.pair_evaluations = (w.events + r * n) * t;
-        w.folded_pieces = 0.0;
-        if scene.effects.thermal.is_some() {
-            w.thermal_increments = steps * t;
-        }
-    }
-    let channels = {
-        let e = usize::from(scene.effects.far_field.is_some())
-            + usize::from(scene.effects.thermal.is_some());
-        if e > 1 {
-            (e * (e + 1) / 2) as f64
-        } else {
-            0.0
-        }
+    let channels = match effects.len() {
+        e if e > 1 => (e * (e + 1) / 2) as f64,
+        _ => 0.0,
     };
     let workers = match scene.settings.threads {
         0 => std::thread::available_parallelism().map_or(1, |p| p.get()),
         n => n,
     } as f64;
-    let per_box = if scene.effects.far_field.is_some() {
+    let per_box = if swimmer_effects {
         n * t * PAIR_BYTES
     } else {
         0.0

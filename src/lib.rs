@@ -4,20 +4,29 @@
 //! squirmers), in open space and in confined boxes, after Pushkin & Yeomans, *Stirring by
 //! swimmers in confined microenvironments*.
 //!
-//! Layers, bottom to top (none calls anything above it):
+//! Layers, bottom to top: a module uses only modules listed before it (`kernel` and `simd`
+//! still use each other).
+//! - [`numfmt`]: numbers as text for files and people; [`rng`], [`stats`]: index-seeded random
+//!   streams; tallies and estimates; [`interrupt`]: the SIGINT/SIGTERM flag; [`progress`]:
+//!   progress reports on standard error.
+//! - [`swimmer`]: parameters `(a, V, β)`, run-length laws and tumble laws.
 //! - [`kernel`]: far-field (stresslet) and squirmer velocity fields and their closed-form
-//!   run displacements; quadrature used to check them.
+//!   run displacements; quadrature used to check them; [`simd`]: the vector paths.
 //! - [`domain`]: unbounded / periodic / antipodal cubes and run folding.
 //! - [`run`]: one run's effect on one tracer in a domain (fold + kernel + closest approach),
 //!   shared by every estimator and engine.
-//! - [`swimmer`]: parameters `(a, V, β)`, run-length laws and tumble laws.
-//! - [`rng`], [`stats`]: index-seeded random streams; tallies and estimates.
 //! - [`scene`]: TOML → validated [`scene::Scene`].
-//! - [`estimate`]: the fast, time-free `D_rr` estimator.
-//! - [`engine`]: the event-driven time-domain engine.
-//! - [`output`]: atomic CSV/SVG/TOML writers; [`numfmt`]: numbers as text for files and people.
-//! - [`cost`]: the work a command will do, estimated before it starts, and its limits;
-//!   [`progress`]: progress reports on standard error; [`interrupt`]: the SIGINT/SIGTERM flag.
+//! - [`tails`]: tail fits of displacement distributions.
+//! - [`estimate`]: the fast, time-free estimators (`D_rr`, the split, the displacement PDF).
+//! - [`output`]: atomic CSV/SVG/TOML writers and plots.
+//! - [`work`]: the work ledger: kinds of work, their weights, the shape of an engine run.
+//! - [`measure`]: the engine's observers, their per-realization sums, statistics and files.
+//! - [`world`]: what both time loops simulate: the plan, swimmers, tracers and pairs, and the
+//!   interfaces of effects and time loops.
+//! - [`effects`]: far field, near field, thermal noise, and their registry.
+//! - [`timestep`]: the time-stepping loop; [`engine`]: the event loop, and the runs of
+//!   realizations under either loop.
+//! - [`cost`]: the work a command will do, estimated before it starts, and its limits.
 //! - [`ops`]: long runs: the journal, `--resume`, shards and `stir merge`.
 
 pub mod cost;
@@ -40,3 +49,5 @@ pub mod stats;
 pub mod swimmer;
 pub mod tails;
 pub mod timestep;
+pub mod work;
+pub mod world;

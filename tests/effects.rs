@@ -4,6 +4,7 @@
 
 use stir::engine::{run_msd, run_realizations, MsdResult, RealizationSums, RunRange};
 use stir::scene::{self, Scene};
+use stir::timestep::compare::paired_difference;
 
 fn scene_text(times: &str, thermal: &str, far: bool) -> String {
     format!(
@@ -49,9 +50,21 @@ fn thermal_noise_does_not_depend_on_the_output_grid() {
         rb.points.last().unwrap().msd,
         "MSD at t = 200"
     );
-    let ((da, sa), (db, sb)) = (d_and_se(&ra), d_and_se(&rb));
-    let sig = (sa * sa + sb * sb).sqrt();
-    assert!((da - db).abs() < 4.0 * sig, "D {da} vs {db} (σ {sig})");
+    // The two D come from the same trajectories: their difference is judged by its own
+    // (paired, jackknife) error, which keeps the correlation.
+    let diff = paired_difference(&ra, &rb).expect("same realizations");
+    let ((da, sa), (db, _)) = (d_and_se(&ra), d_and_se(&rb));
+    assert!(
+        diff.value.abs() < 4.0 * diff.stderr,
+        "D {da} vs {db}: difference {} ± {}",
+        diff.value,
+        diff.stderr
+    );
+    assert!(
+        diff.stderr < sa,
+        "the paired error {} is not below σ_D = {sa}",
+        diff.stderr
+    );
     // Thermal alone (no swimmers): both grids give D_T within errors.
     let d_t = 0.02;
     for times in ["{ log = [0.5, 200.0, 30] }", "[50.0, 100.0, 150.0, 200.0]"] {

@@ -5,8 +5,9 @@
 //! comparisons of two estimates), with fixed seeds.
 
 use stir::domain::Domain;
-use stir::engine::{run_msd, write_msd_outputs, EngineError, MsdResult};
+use stir::engine::{run_msd, EngineError, MsdResult};
 use stir::estimate::drr::{estimate_drr, DrrConfig};
+use stir::measure::write_outputs;
 use stir::scene::{
     ChainLength, DrrStop, Effects, FarField, Measures, MsdMeasure, RunSettings, Scene, Suspension,
     SuspensionKey, Thermal,
@@ -567,11 +568,19 @@ fn hard_cases_give_finite_output() {
         assert_finite_csv(&r.msd_csv().unwrap());
         assert_finite_csv(&r.summary_csv().unwrap());
         let out = dir.path().join(label.replace(' ', "_"));
-        write_msd_outputs(&s, &r, &out).unwrap_or_else(|e| panic!("{label}: {e}"));
+        write_outputs(&s, &r, &out).unwrap_or_else(|e| panic!("{label}: {e}"));
         for f in ["msd.csv", "summary.csv", "scene.toml", "msd.svg"] {
             assert!(out.join(f).is_file(), "{label}: {f} missing");
         }
         assert!(!r.summary_text().contains("NaN"), "{label}");
+        // Nothing moves a tracer without swimmers, nor before any time has passed.
+        if matches!(label, "no swimmers" | "duration 0") {
+            assert!(r.points.iter().all(|p| p.samples > 0), "{label}");
+            for p in &r.points {
+                assert_eq!(p.msd, 0.0, "{label}: MSD({}) = {}", p.t, p.msd);
+                assert_eq!([p.msd_x, p.msd_y, p.msd_z], [0.0; 3], "{label}");
+            }
+        }
         if s.tracers == 0 || s.measures.msd.as_ref().unwrap().times.len() < 2 {
             assert!(r.fit.is_none(), "{label}: no fit possible");
             assert!(!r.warnings.is_empty(), "{label}: a warning says why");

@@ -18,10 +18,11 @@ mod direct;
 
 use std::sync::OnceLock;
 
-use stir::engine::{pdf_options, run_msd, run_realizations, MsdResult, RunRange};
+use stir::engine::{run_msd, run_realizations, MsdResult, RunRange};
 use stir::measure::pdf::{PdfObserver, PdfPlan, PdfSums, Quantization, HIGH_UNITS};
+use stir::measure::pdf_options;
 use stir::measure::pdf_stats::{x_groups, ExceedRow, PdfResult};
-use stir::measure::{Counters, Observer, RealizationSums, Snapshot};
+use stir::measure::{Observer, RealizationSums, Snapshot, Sums};
 use stir::scene::{parse_str, Scene};
 use stir::tails::{fit_tail, TailConfig, Weighted};
 
@@ -296,7 +297,7 @@ fn thermal_noise_alone_gives_the_gaussian_at_a_million_radii() {
     let above: u64 = r
         .per_realization
         .iter()
-        .map(|x| x.pdf.as_ref().unwrap().x[0].above)
+        .map(|x| x.get::<PdfSums>().unwrap().x[0].above)
         .sum();
     assert_eq!(above, 0);
 }
@@ -314,8 +315,8 @@ fn small_scene(tracers: u64, msd_times: &str, pdf_times: &str, swimmers: u64) ->
     )
 }
 
-fn pdf_of(r: &RealizationSums) -> &PdfSums {
-    r.pdf.as_ref().expect("pdf sums")
+fn pdf_of(r: &RealizationSums) -> PdfSums {
+    r.get::<PdfSums>().expect("pdf sums")
 }
 
 #[test]
@@ -469,15 +470,8 @@ fn the_range_is_1e_minus_9_to_1e6_radii_and_nothing_is_dropped() {
         total: [&xs, &zeros, &zeros],
         channels: &[],
     });
-    let mut out = RealizationSums {
-        index: 0,
-        tracers: xs.len() as u64,
-        msd: Default::default(),
-        counters: Counters::default(),
-        pdf: None,
-    };
-    obs.finish(&mut out);
-    let p = out.pdf.unwrap();
+    let stored = obs.finish();
+    let p = PdfSums::decode(&stored).expect("pdf sums");
     let bx = &p.x[0];
     assert_eq!(bx.total(), 3 * xs.len() as u64, "every value counted");
     assert_eq!(

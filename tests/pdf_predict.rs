@@ -13,10 +13,11 @@
 use std::sync::OnceLock;
 
 use stir::domain::Domain;
-use stir::engine::{pdf_options, run_msd};
+use stir::engine::run_msd;
 use stir::estimate::drr::{estimate_drr, DrrConfig};
 use stir::estimate::pdf::{predict, PdfPredictConfig};
 use stir::estimate::pdf_invert::si;
+use stir::measure::pdf_options;
 use stir::measure::pdf_stats::PdfResult;
 use stir::scene::{parse_str, ChainLength, DrrStop};
 use stir::swimmer::{RunLaw, SwimmerParams, TumbleLaw};

@@ -11,9 +11,12 @@ use rand::{RngExt, SeedableRng};
 use stir::engine::{plan_from_scene, run_msd, run_realizations, MsdResult, RunRange};
 use stir::kernel::far_field::{run_displacement, stresslet_velocity, stresslet_velocity_lane};
 use stir::kernel::quadrature::{integrate_vec, QuadOptions};
-use stir::measure::{Observer, RealizationSums, Snapshot};
+use stir::measure::msd::MsdSums;
+use stir::measure::{Observer, ObserverSet, ObserverSpec, ObserverSums, Snapshot};
 use stir::scene::{parse_str, Scene};
 use stir::simd::SimdPath;
+use stir::timestep::Timestep;
+use stir::world::TimeLoop;
 
 /// A periodic box of side 40 with 20 swimmers (runs λ = 10) and 50 tracers; `effects` and
 /// `method` lines are spliced in.
@@ -38,10 +41,21 @@ fn run(s: &Scene) -> MsdResult {
     run_msd(s, s.settings.seed, 0, true).expect("runs")
 }
 
-/// `|a − b| < 4 sqrt(σa² + σb²)` for the long-time D of two independent results.
+/// `|a − b| < 4 sqrt(σa² + σb²)` for the long-time D of two results (the same seed: their
+/// swimmers are the same, so the combined error is an upper bound), each error below
+/// [`RESOLVE`] of its D.
 fn assert_d_agree(a: &MsdResult, b: &MsdResult, what: &str) {
     let (fa, fb) = (a.fit.unwrap(), b.fit.unwrap());
     let sigma = fa.d_stderr.unwrap().hypot(fb.d_stderr.unwrap());
+    eprintln!("{what}: D = {:e} vs {:e}, σ = {sigma:e}", fa.d, fb.d);
+    for f in [fa, fb] {
+        let se = f.d_stderr.unwrap();
+        assert!(
+            se < RESOLVE * f.d.abs(),
+            "{what}: σ_D = {se:e} is too wide for D = {:e} to compare",
+            f.d
+        );
+    }
     assert!(
         (fa.d - fb.d).abs() < 4.0 * sigma,
         "{what}: D = {:e} vs {:e}, σ = {sigma:e}",
@@ -50,7 +64,13 @@ fn assert_d_agree(a: &MsdResult, b: &MsdResult, what: &str) {
     );
 }
 
-/// The same at every output time from 10 on (earlier times hold few run ends).
+/// The error bars must be informative for a comparison to mean anything: each standard error
+/// below this fraction of its value (as the engine's comparison with the fast estimator asks,
+/// `tests/engine.rs`).
+const RESOLVE: f64 = 0.1;
+
+/// The same at every output time from 10 on (earlier times hold few run ends), each error
+/// below [`RESOLVE`] of its MSD.
 fn assert_msd_agree(a: &MsdResult, b: &MsdResult, what: &str) {
     for (p, q) in a.points.iter().zip(&b.points) {
         assert_eq!(p.t, q.t);
@@ -58,6 +78,15 @@ fn assert_msd_agree(a: &MsdResult, b: &MsdResult, what: &str) {
             continue;
         }
         let sigma = p.msd_stderr.unwrap().hypot(q.msd_stderr.unwrap());
+        for x in [p, q] {
+            let se = x.msd_stderr.unwrap();
+            assert!(
+                se < RESOLVE * x.msd,
+                "{what}: MSD({}) = {:e} with σ = {se:e}: too wide to compare",
+                x.t,
+                x.msd
+            );
+        }
         assert!(
             (p.msd - q.msd).abs() < 4.0 * sigma,
             "{what}: MSD({}) = {:e} vs {:e}, σ = {sigma:e}",
@@ -123,8 +152,20 @@ fn stresslet_lane_is_the_point_velocity_and_integrates_to_the_closed_form() {
     );
 }
 
-/// Keeps every tracer's displacement at the last output time.
-struct LastDisplacements(std::sync::Arc<std::sync::Mutex<Vec<Vector3<f64>>>>);
+type Kept = std::sync::Arc<std::sync::Mutex<Vec<Vector3<f64>>>>;
+
+/// An observer defined here and added to the run's set: keeps every tracer's displacement at
+/// the last output time.
+struct LastDisplacements(Kept);
+
+impl ObserverSpec for LastDisplacements {
+    fn name(&self) -> &'static str {
+        "last_displacements"
+    }
+    fn start(&self, _channels: &[&'static str]) -> Box<dyn Observer> {
+        Box::new(LastDisplacements(self.0.clone()))
+    }
+}
 
 impl Observer for LastDisplacements {
     fn observe(&mut self, snap: &Snapshot) {
@@ -133,7 +174,9 @@ impl Observer for LastDisplacements {
         v.clear();
         v.extend((0..x.len()).map(|i| Vector3::new(x[i], y[i], z[i])));
     }
-    fn finish(self: Box<Self>, _out: &mut RealizationSums) {}
+    fn finish(self: Box<Self>) -> ObserverSums {
+        ObserverSums::empty()
+    }
 }
 
 /// Heun's method is second order: halving the step divides the change of every tracer's
@@ -156,13 +199,11 @@ fn the_scheme_is_second_order_in_dt() {
     let runs: Vec<Vec<Vector3<f64>>> = [0.05, 0.025, 0.0125, 0.00625]
         .iter()
         .map(|&dt| {
-            let keep = std::sync::Arc::new(std::sync::Mutex::new(Vec::new()));
-            let r = stir::timestep::simulate_with(
-                &plan,
-                dt,
-                0,
-                vec![Box::new(LastDisplacements(keep.clone()))],
-            );
+            let keep = Kept::default();
+            let observers = ObserverSet::from_scene(&base)
+                .with(std::sync::Arc::new(LastDisplacements(keep.clone())));
+            let r = Timestep { dt }.simulate(&plan, 0, &observers);
+            assert!(r.sums.contains_key("last_displacements"), "dt = {dt}");
             assert_eq!(r.counters.get("body_contacts"), 0, "dt = {dt}");
             assert!(r.counters.get("near_pairs") > 10, "dt = {dt}");
             let v = keep.lock().unwrap().clone();
@@ -205,8 +246,8 @@ fn far_field_at_small_beta_agrees_with_the_event_engine() {
 #[test]
 fn near_field_at_beta_2_agrees_with_the_event_engine() {
     let fx = "far_field = {}\nnear_field = { radius = 5.0 }";
-    let ev = run(&scene(2.0, fx, "", 24, 200.0));
-    let ts = run(&scene(2.0, fx, &timestep(0.1), 24, 200.0));
+    let ev = run(&scene(2.0, fx, "", 128, 200.0));
+    let ts = run(&scene(2.0, fx, &timestep(0.1), 128, 200.0));
     assert_d_agree(&ev, &ts, "near field β = 2");
     assert_msd_agree(&ev, &ts, "near field β = 2");
     assert!(ts.counters.get("near_pairs") > 0);
@@ -263,12 +304,12 @@ fn time_stepping_is_deterministic_over_threads_and_vector_paths() {
             continue;
         }
         plan.simd = path;
-        let r = stir::timestep::simulate(&plan, 0.2, 2);
+        let r = Timestep { dt: 0.2 }.simulate(&plan, 2, &ObserverSet::from_scene(&s));
         assert_eq!(r, one[2], "{path:?}");
     }
     // Every effect's channel is reported, and the channels add up to the total:
     // Σ|u|² = Σ_e Σ_f u_e·u_f over the channel pairs (off-diagonal pairs twice).
-    let r0 = &one[0].msd;
+    let r0 = &one[0].get::<MsdSums>().unwrap();
     assert_eq!(r0.channels, vec!["far_field", "near_field", "thermal"]);
     let n = r0.channels.len();
     for (m, sq) in r0.sq.iter().enumerate() {

@@ -49,9 +49,11 @@ pub fn cmd_merge(a: MergeArgs) -> Result<()> {
     let stdout = std::io::stdout();
     let scene = match &merged {
         Merged::Msd(m) => {
-            stir::engine::stage_msd_outputs(&m.scene, &m.result, &mut out)?;
+            let summaries = stir::measure::stage_outputs(&m.scene, &m.result, &mut out)?;
             write_journal(&out, &m.header, &m.entries)?;
-            writeln!(stdout.lock(), "{}", m.result.summary_text())?;
+            for summary in summaries {
+                writeln!(stdout.lock(), "{summary}")?;
+            }
             &m.scene
         }
         Merged::Drr(m) => {

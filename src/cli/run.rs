@@ -234,10 +234,8 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
             );
         }
         let r = &run.result;
-        stir::engine::stage_msd_outputs(&scene, r, &mut out)?;
-        writeln!(stdout.lock(), "{}", r.summary_text())?;
-        if let Some(p) = stir::engine::stage_pdf_outputs(&scene, r, &mut out)? {
-            writeln!(stdout.lock(), "{}", p.summary_text())?;
+        for summary in stir::measure::stage_outputs(&scene, r, &mut out)? {
+            writeln!(stdout.lock(), "{summary}")?;
         }
         if run.interrupted {
             interrupted = Some(Interrupted(format!(

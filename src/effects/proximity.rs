@@ -10,14 +10,16 @@
 //! grows past `R`). The candidates are then decided exactly from their pairs, as everywhere
 //! else.
 //!
-//! Only valid while the near field is the only effect that moves tracers (far field and
-//! thermal noise off); otherwise the near field uses the vectorized pass
-//! ([`super::far_field::Proximity`]).
+//! Only valid while the near field is the only effect that moves tracers; otherwise the near
+//! field uses the vectorized pass ([`Proximity`]), which time stepping uses too.
 
 use kiddo::{ImmutableKdTree, SquaredEuclidean};
 use nalgebra::Vector3;
 
-use crate::domain::{Domain, Piece};
+use super::far_field::pass::{run_effects_on, Scratch};
+use crate::domain::{Cube, Domain, Piece};
+use crate::simd::SimdPath;
+use crate::world::frames::PairsOf;
 
 /// The tree and its bookkeeping.
 pub struct TracerTree {
@@ -106,5 +108,50 @@ impl TracerTree {
                 }
             }
         }
+    }
+}
+
+/// The classification of the far field's pass as a proximity search: the tracers whose folded
+/// run path passes within a radius, decided exactly as the far field's exclusions are (the same
+/// function, without evaluating a kernel). The near field uses it when no effect hands it its
+/// pairs, and for the runs in progress at output times; time stepping classifies each run's
+/// pairs with it.
+pub struct Proximity {
+    domain: Domain,
+    geo: Cube,
+    sc: Scratch,
+    path: SimdPath,
+}
+
+impl Proximity {
+    /// A search over `tracers` tracers in `domain` (periodic or antipodal).
+    pub fn new(domain: Domain, side: f64, tracers: usize, path: SimdPath) -> Proximity {
+        Proximity {
+            domain,
+            geo: Cube::new(side),
+            sc: Scratch::new(tracers),
+            path,
+        }
+    }
+
+    /// The tracers (ascending) whose folded path of the run `(k, s)` from the pairs `rel`
+    /// passes within `√r2` of them.
+    pub fn within(&mut self, rel: PairsOf, k: &Vector3<f64>, s: f64, r2: f64) -> &[u32] {
+        run_effects_on::<false>(
+            self.path,
+            &self.domain,
+            self.geo,
+            rel,
+            &mut self.sc,
+            k,
+            s,
+            r2,
+        );
+        &self.sc.excluded
+    }
+
+    /// The last [`Proximity::within`]'s tracers, ascending.
+    pub fn last(&self) -> &[u32] {
+        &self.sc.excluded
     }
 }

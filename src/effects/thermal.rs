@@ -23,16 +23,101 @@
 //! Streams: `rng::stream(seed, Purpose::Thermal, r)` for the steps and
 //! `rng::stream(seed, Purpose::ThermalBridge, r)` for the bridge, so switching thermal noise on
 //! or off changes no swimmer draw.
+//!
+//! # Time stepping
+//! Additive noise ([`Motion::Increment`]): each step of `h` adds `√(2 D_T h)` times three
+//! standard normal deviates per tracer to both stages of the scheme (the stochastic Heun
+//! scheme), drawn from `rng::stream(seed, Purpose::TimestepThermal, r)`.
+
+use std::sync::Arc;
 
 use rand_distr::StandardNormal;
 
-use super::{Displacement, Effect, Report, World};
-use crate::engine::Plan;
 use crate::rng::{stream, Purpose, Stream};
+use crate::scene::{MsdMethod, Scene};
+use crate::work::{MsdShape, WorkEstimate};
+use crate::world::{
+    Displacement, Effect, EffectKind, EffectSpec, Motion, Plan, Report, Soa, StepEffect, World,
+};
 use rand::RngExt;
 
 /// Counter names, as written in `summary.csv`.
 pub const COUNTERS: [&str; 2] = ["thermal_increments", "thermal_bridges"];
+
+/// The kind: `effects.thermal` in the scene.
+#[derive(Debug, Clone, Copy)]
+pub struct ThermalKind;
+
+impl EffectKind for ThermalKind {
+    fn name(&self) -> &'static str {
+        "thermal"
+    }
+
+    fn counters(&self) -> &'static [&'static str] {
+        &COUNTERS
+    }
+
+    fn configure(&self, scene: &Scene) -> Option<Arc<dyn EffectSpec>> {
+        let cfg = scene.effects.thermal?;
+        Some(Arc::new(ThermalSpec { cfg }))
+    }
+}
+
+/// Thermal noise with its settings.
+#[derive(Debug, Clone, Copy)]
+pub struct ThermalSpec {
+    /// `D_T` and the step.
+    pub cfg: crate::scene::Thermal,
+}
+
+impl EffectSpec for ThermalSpec {
+    fn name(&self) -> &'static str {
+        "thermal"
+    }
+
+    /// Event loop: one increment per tracer and step of its clock; time stepping: one per
+    /// tracer and time step.
+    fn work(&self, shape: &MsdShape) -> WorkEstimate {
+        let (r, t, t_last) = (shape.realizations, shape.tracers, shape.t_last());
+        let thermal_increments = match shape.method {
+            MsdMethod::Timestep { .. } => shape.steps * t,
+            MsdMethod::Events => {
+                let tau = shape.run_law.mean() / shape.speed;
+                let h = self
+                    .cfg
+                    .step
+                    .unwrap_or(if tau.is_finite() {
+                        tau
+                    } else {
+                        shape.side / shape.speed
+                    })
+                    .min(t_last);
+                if h > 0.0 {
+                    r * t * (t_last / h).ceil()
+                } else {
+                    0.0
+                }
+            }
+        };
+        WorkEstimate {
+            thermal_increments,
+            ..WorkEstimate::default()
+        }
+    }
+
+    fn events(&self, plan: &Plan, _index: usize, r: u64) -> Box<dyn Effect> {
+        Box::new(Thermal::new(self.cfg, plan, r))
+    }
+
+    fn stepping(&self, plan: &Plan, _index: usize, r: u64) -> Box<dyn StepEffect> {
+        Box::new(ThermalStep {
+            diffusivity: self.cfg.diffusivity,
+            tracers: plan.tracers,
+            rng: stream(plan.seed, Purpose::TimestepThermal, r),
+            increments: 0,
+        })
+    }
+}
 
 /// The thermal effect of one realization.
 pub struct Thermal {
@@ -115,10 +200,6 @@ pub fn default_step(plan: &Plan) -> f64 {
 }
 
 impl Effect for Thermal {
-    fn name(&self) -> &'static str {
-        "thermal"
-    }
-
     fn next_tick(&self) -> f64 {
         self.next
     }
@@ -188,5 +269,41 @@ impl Effect for Thermal {
 
     fn counters(&self) -> Vec<(&'static str, u64)> {
         vec![(COUNTERS[0], self.increments), (COUNTERS[1], self.bridges)]
+    }
+}
+
+/// Thermal noise under time stepping, in one realization.
+pub struct ThermalStep {
+    diffusivity: f64,
+    tracers: usize,
+    rng: Stream,
+    increments: u64,
+}
+
+impl StepEffect for ThermalStep {
+    fn motion(&self) -> Motion {
+        Motion::Increment
+    }
+
+    fn moves(&self) -> bool {
+        self.diffusivity > 0.0 && self.tracers > 0
+    }
+
+    fn increment(&mut self, h: f64, out: &mut Soa) -> bool {
+        if !self.moves() {
+            return false;
+        }
+        let s = (2.0 * self.diffusivity * h).sqrt();
+        for i in 0..self.tracers {
+            for c in out.iter_mut() {
+                c[i] = s * self.rng.sample::<f64, _>(StandardNormal);
+            }
+        }
+        self.increments += self.tracers as u64;
+        true
+    }
+
+    fn counters(&self) -> Vec<(&'static str, u64)> {
+        vec![(COUNTERS[0], self.increments)]
     }
 }

@@ -16,17 +16,21 @@
 //! the box, then the swimmers ([`Population::draw`]), then one tumble and one run length per
 //! event. Effects with their own randomness have their own streams.
 
-use nalgebra::Vector3;
-
-use super::frames::{Pairs, Tracers};
-use super::population::{draw_point, Population};
-use super::Plan;
 use crate::domain::Cube;
-use crate::effects::{self, Effect, Report, World};
-use crate::measure::msd::MsdObserver;
-use crate::measure::pdf::PdfObserver;
-use crate::measure::{Counters, Observer, RealizationSums, Snapshot};
+use crate::measure::{Counters, ObserverSet, RealizationSums, Snapshot};
 use crate::rng::{stream, Purpose, Stream};
+use crate::world::place::{draw_tracers, outside_bodies};
+use crate::world::{Candidates, Effect, Pairs, Plan, Population, Report, TimeLoop, Tracers, World};
+
+/// The event loop ([`TimeLoop`]): `method = "events"`.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct EventLoop;
+
+impl TimeLoop for EventLoop {
+    fn simulate(&self, plan: &Plan, r: u64, observers: &ObserverSet) -> RealizationSums {
+        simulate(plan, r, observers)
+    }
+}
 
 /// The swimmers and their pairs, when any swimmer effect is on.
 struct Swimmers {
@@ -34,74 +38,65 @@ struct Swimmers {
     pairs: Pairs,
     /// The candidates one effect hands the next at a run end (scratch).
     candidates: Vec<u32>,
+    /// Their radius (length).
+    radius: f64,
 }
 
-/// With bodies in the flow (the near field on), move every tracer that the uniform draw put
-/// inside a swimmer's body (`|x − x_j| < a`, minimum image) to a new uniform point outside all
-/// of them, drawn from its own stream (`Purpose::TracerPlacement`, realization `r`), so the
-/// other draws are unchanged. Tracers are fluid particles: the fluid fills the box minus the
-/// bodies. A tracer left on a surface would stay on it for ever (the flow never crosses a
-/// surface) and ride with the swimmer, a diffusivity `∝ λ` that no fluid particle has.
-pub(crate) fn place_outside_bodies(
-    plan: &Plan,
-    r: u64,
-    swimmers: &[Vector3<f64>],
-    lab: &mut [Vector3<f64>],
-) {
-    let a2 = plan.swimmer.radius * plan.swimmer.radius;
-    let inside = |x: &Vector3<f64>| {
-        swimmers
-            .iter()
-            .any(|s| plan.domain.min_image(&(x - s)).norm_squared() < a2)
-    };
-    let mut rng: Option<Stream> = None;
-    for x in lab.iter_mut() {
-        // The bodies fill a fraction Φ < 1 of the box (validated), so this ends; the cap
-        // keeps a pathological scene from spinning.
-        let mut tries = 0;
-        while inside(x) && tries < 10_000 {
-            let g = rng.get_or_insert_with(|| stream(plan.seed, Purpose::TracerPlacement, r));
-            *x = draw_point(g, plan.side);
-            tries += 1;
+/// The effects of one realization, with what the loop needs to know of each.
+struct Effects {
+    list: Vec<Box<dyn Effect>>,
+    /// Per effect: whether it acts through the swimmers' runs.
+    swimmer: Vec<bool>,
+    /// Per effect: whether an effect after it resolves pairs itself, so that what it hands on
+    /// at a run end is kept for them.
+    hands_on: Vec<bool>,
+}
+
+impl Effects {
+    fn new(plan: &Plan, r: u64) -> Effects {
+        let specs = &plan.effects;
+        Effects {
+            list: specs
+                .iter()
+                .enumerate()
+                .map(|(i, e)| e.events(plan, i, r))
+                .collect(),
+            swimmer: specs.iter().map(|e| e.uses_swimmers()).collect(),
+            hands_on: (0..specs.len())
+                .map(|i| specs[i + 1..].iter().any(|e| e.resolves_within().is_some()))
+                .collect(),
         }
     }
 }
 
-/// Simulate realization `r` of `plan` and return its sums and counters.
-pub fn simulate(plan: &Plan, r: u64) -> RealizationSums {
+/// Simulate realization `r` of `plan`, observed by `observers`, and return its sums and
+/// counters.
+pub fn simulate(plan: &Plan, r: u64, observers: &ObserverSet) -> RealizationSums {
     let mut rng = stream(plan.seed, Purpose::Realization, r);
     let cube = Cube::new(plan.side);
     let nt = plan.tracers;
     let periodic = plan.periodic();
-    let lab: Vec<Vector3<f64>> = (0..nt).map(|_| draw_point(&mut rng, plan.side)).collect();
-    let mut effects = effects::build(plan, r);
-    let names: Vec<&'static str> = effects.iter().map(|e| e.name()).collect();
-    let channels = if names.len() > 1 { names.len() } else { 0 };
-    let mut lab = lab;
-    let t_final = plan.times.last().copied().unwrap_or(0.0);
-    let with_swimmers = effects.iter().any(|e| e.uses_swimmers()) && plan.swimmers > 0 && nt > 0;
-    let mut sw = with_swimmers.then(|| {
+    let mut lab = draw_tracers(plan, &mut rng);
+    let mut effects = Effects::new(plan, r);
+    let names = plan.effect_names();
+    let channels = plan.channels();
+    let t_final = plan.t_final();
+    let mut sw = plan.with_swimmers().then(|| {
         let (pop, swimmer_lab) = Population::draw(plan, &mut rng, t_final);
-        if plan.effects.near_field.is_some() {
-            place_outside_bodies(plan, r, &swimmer_lab, &mut lab);
+        if plan.has_bodies() {
+            outside_bodies(plan, r, &swimmer_lab, &mut lab);
         }
         let pairs = Pairs::new(&swimmer_lab, &lab, periodic, cube, plan.simd);
         Swimmers {
             pop,
             pairs,
             candidates: Vec::new(),
+            radius: 0.0,
         }
     });
     let mut tracers = Tracers::new(&lab, periodic, cube, channels, plan.simd);
-    let mut counters = Counters::default();
-    for name in effects::counter_names() {
-        counters.add(name, 0);
-    }
-    let mut observers: Vec<Box<dyn Observer>> =
-        vec![Box::new(MsdObserver::new(plan.times.len(), &names))];
-    if let Some(p) = &plan.pdf {
-        observers.push(Box::new(PdfObserver::new(p)));
-    }
+    let mut counters = Counters::with_names(plan.counters.iter().copied().chain(["events"]));
+    let mut recording = observers.start(&names);
     let mut rep = ReportBuffers::new(nt, channels);
     for (m, &t_out) in plan.times.iter().enumerate() {
         advance(
@@ -115,38 +110,25 @@ pub fn simulate(plan: &Plan, r: u64) -> RealizationSums {
             &mut counters,
         );
         let last = m + 1 == plan.times.len();
-        rep.report(plan, m, t_out, last, &mut effects, &sw, &tracers);
+        rep.report(plan, m, t_out, last, &mut effects.list, &sw, &tracers);
         let views: Vec<(&'static str, [&[f64]; 3])> = names
             .iter()
             .zip(&rep.channels)
             .map(|(n, [x, y, z])| (*n, [&x[..], &y[..], &z[..]]))
             .collect();
-        let snap = Snapshot {
+        recording.observe(&Snapshot {
             m,
             t: t_out,
             total: [&rep.total[0], &rep.total[1], &rep.total[2]],
             channels: &views,
-        };
-        for o in observers.iter_mut() {
-            o.observe(&snap);
-        }
+        });
     }
-    for e in &effects {
+    for e in &effects.list {
         for (name, v) in e.counters() {
             counters.add(name, v);
         }
     }
-    let mut out = RealizationSums {
-        index: r,
-        tracers: nt as u64,
-        msd: Default::default(),
-        counters,
-        pdf: None,
-    };
-    for o in observers {
-        o.finish(&mut out);
-    }
-    out
+    recording.finish(r, nt as u64, counters)
 }
 
 /// Process every run end and tick at or before `t`, in time order.
@@ -155,7 +137,7 @@ fn advance(
     plan: &Plan,
     t: f64,
     t_final: f64,
-    effects: &mut [Box<dyn Effect>],
+    effects: &mut Effects,
     sw: &mut Option<Swimmers>,
     tracers: &mut Tracers,
     rng: &mut Stream,
@@ -168,6 +150,7 @@ fn advance(
         }
         let t_run = sw.as_ref().map_or(f64::INFINITY, |s| s.pop.next_time());
         let (tick_at, tick_of) = effects
+            .list
             .iter()
             .enumerate()
             .map(|(i, e)| (e.next_tick(), i))
@@ -176,7 +159,7 @@ fn advance(
                 |a, b| if b.0 < a.0 { b } else { a },
             );
         if tick_at <= t && tick_at <= t_run {
-            let e = &mut effects[tick_of];
+            let e = &mut effects.list[tick_of];
             let world = world(plan, sw, tracers);
             let d = e.tick(tick_at, &world);
             tracers.apply(d, tick_of);
@@ -206,14 +189,14 @@ fn end_run(
     j: usize,
     time: f64,
     t_final: f64,
-    effects: &mut [Box<dyn Effect>],
+    effects: &mut Effects,
     s: &mut Swimmers,
     tracers: &mut Tracers,
     rng: &mut Stream,
 ) {
     let mut handed = false;
-    for (e_idx, e) in effects.iter_mut().enumerate() {
-        if !e.uses_swimmers() {
+    for (e_idx, e) in effects.list.iter_mut().enumerate() {
+        if !effects.swimmer[e_idx] {
             continue;
         }
         let world = World {
@@ -221,14 +204,20 @@ fn end_run(
             population: Some(&s.pop),
             pairs: Some(&s.pairs),
             tracers,
-            candidates: handed.then_some(&s.candidates[..]),
+            candidates: handed.then_some(Candidates {
+                radius: s.radius,
+                tracers: &s.candidates,
+            }),
         };
         let d = e.run_end(j, time, &world);
         tracers.apply(d, e_idx);
-        if let Some(c) = e.candidates() {
-            s.candidates.clear();
-            s.candidates.extend_from_slice(c);
-            handed = true;
+        if effects.hands_on[e_idx] {
+            if let Some(c) = e.candidates() {
+                s.candidates.clear();
+                s.candidates.extend_from_slice(c.tracers);
+                s.radius = c.radius;
+                handed = true;
+            }
         }
     }
     if plan.periodic() {

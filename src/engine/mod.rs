@@ -1,33 +1,30 @@
 //! The event-driven engine (`[measure.msd]`): swimmer suspensions in a periodic or antipodal
 //! box, tracers, MSD(t) and the long-time diffusivity.
 //!
-//! Time advances from one run end to the next, not by time steps ([`event_loop`]):
+//! Time advances from one run end to the next, not by time steps ([`event_loop`]); time
+//! stepping (`crate::timestep`) is the other [`TimeLoop`] over the same world
+//! ([`crate::world`]):
 //! - **Realizations** are `R` independent boxes, each with its own random streams derived from
 //!   its index (`rng::stream(seed, Purpose::Realization, r)`, and per effect), run in parallel
 //!   with rayon and reduced in index order, so every output bit is the same on any number of
 //!   threads, and any subset of indices ([`RunRange`]) can run on its own and be merged.
-//! - **The population** ([`population`]): `N` swimmers uniform in position and direction, each
-//!   in a stationary run phase; every run end is an event in a queue ([`queue`]), processed in
-//!   time order. The swimmer then tumbles and starts a new run; `run.law = "infinite"` never
+//! - **The population** ([`crate::world::population`]): `N` swimmers uniform in position and
+//!   direction, each in a stationary run phase; every run end is an event in a queue, processed
+//!   in time order. The swimmer then tumbles and starts a new run; `run.law = "infinite"` never
 //!   tumbles.
-//! - **Tracers and pairs** ([`frames`]): each tracer's displacement (total and per effect) and,
-//!   for every (swimmer, tracer) pair, the swimmer's position relative to the tracer at the
-//!   start of its run, in the tracer's cube (periodic: minimum image; antipodal: a frame per
-//!   tracer).
+//! - **Tracers and pairs** ([`crate::world::frames`]): each tracer's displacement (total and per
+//!   effect) and, for every (swimmer, tracer) pair, the swimmer's position relative to the
+//!   tracer at the start of its run, in the tracer's cube (periodic: minimum image; antipodal: a
+//!   frame per tracer).
 //! - **Effects** ([`crate::effects`]) move the tracers: the far field at run ends, thermal noise
-//!   on its own clock. Only the effects the scene lists are built: without a swimmer effect no
-//!   swimmer is drawn and no pair is stored.
+//!   on its own clock. Only the effects the scene lists are built ([`EffectRegistry`]): without
+//!   a swimmer effect no swimmer is drawn and no pair is stored.
 //! - **Observers** ([`crate::measure`]) record the reported displacements at output times: MSD
 //!   sums per realization; errors come from the spread between realizations.
 
 pub mod event_loop;
-pub mod frames;
-mod pdf_out;
-pub mod population;
-pub mod queue;
 
 use std::ops::Range;
-use std::path::Path;
 use std::time::Instant;
 
 use rayon::prelude::*;
@@ -35,60 +32,12 @@ use rayon::prelude::*;
 pub use crate::effects::far_field::KernelPass;
 pub use crate::measure::msd::{DiffusivityFit, MsdPoint, MsdResult, ResultMeta};
 pub use crate::measure::{Counters, RealizationSums};
-pub use event_loop::simulate;
-pub use frames::{Pairs, Tracers};
-pub use pdf_out::{pdf_options, stage_pdf_outputs};
-pub use population::Population;
+pub use crate::world::{EngineError, Plan, MAX_PAIRS};
+pub use event_loop::EventLoop;
 
-use crate::domain::{Boundary, Domain};
-use crate::scene::{Effects, MsdMethod, Scene};
-use crate::simd::SimdPath;
-use crate::swimmer::{RunLaw, TumbleLaw};
-
-/// Each (swimmer, tracer) pair stores its run-start position (24 bytes; 48 with the antipodal
-/// stamp); above this many pairs per box the run is refused rather than exhausting memory
-/// (each worker thread holds one box).
-pub const MAX_PAIRS: u64 = 10_000_000;
-
-/// Everything one realization needs, resolved once from the scene.
-#[derive(Debug, Clone)]
-pub struct Plan {
-    /// Periodic or antipodal cube.
-    pub domain: Domain,
-    /// Its side `L` (length).
-    pub side: f64,
-    /// `κ/V` (length²): far-field kernel displacements are in these units.
-    pub kappa_over_v: f64,
-    /// Swimming speed `V` (length/time).
-    pub speed: f64,
-    /// The swimmer `(a, V, β)`.
-    pub swimmer: crate::swimmer::SwimmerParams,
-    /// Run-length law.
-    pub run_law: RunLaw,
-    /// Tumble law.
-    pub tumble: TumbleLaw,
-    /// Swimmers per box `N`.
-    pub swimmers: usize,
-    /// Tracers per box `T`.
-    pub tracers: usize,
-    /// The effects the scene lists, with their settings.
-    pub effects: Effects,
-    /// Output times, ascending (time).
-    pub times: Vec<f64>,
-    /// Master seed.
-    pub seed: u64,
-    /// Vector path of the hot loops.
-    pub simd: SimdPath,
-    /// `[measure.pdf]`: which output times the histogram observer records (`None`: off).
-    pub pdf: Option<crate::measure::pdf::PdfPlan>,
-}
-
-impl Plan {
-    /// Whether the box is periodic (else antipodal).
-    pub fn periodic(&self) -> bool {
-        self.domain.boundary() == Boundary::Periodic
-    }
-}
+use crate::measure::ObserverSet;
+use crate::scene::{MsdMethod, Scene};
+use crate::world::{EffectRegistry, TimeLoop};
 
 /// Which realizations to run, and how.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -103,134 +52,17 @@ pub struct RunRange {
     pub range: Range<u64>,
 }
 
-/// Why the engine refused a scene, or failed to run it.
-#[derive(Debug, thiserror::Error)]
-pub enum EngineError {
-    /// The scene has no `[measure.msd]` table.
-    #[error("the scene has no [measure.msd] table: the event engine has nothing to measure")]
-    NoMsdMeasure,
-    /// The event engine needs a finite box.
-    #[error(
-        "[domain] bc = \"unbounded\": the event engine simulates a finite box; use \
-         bc = \"periodic\" or \"antipodal\" with a box side (or `stir drr` for open space)"
-    )]
-    Unbounded,
-    /// No swimmer count could be resolved.
-    #[error("[suspension]: the swimmer count in the box is not known")]
-    NoSwimmerCount,
-    /// Too many swimmers or tracers to index.
-    #[error("{what} = {value} is too large for the event engine (at most {max})")]
-    TooLarge {
-        /// Which quantity.
-        what: &'static str,
-        /// Its value.
-        value: u64,
-        /// The limit.
-        max: u64,
-    },
-    /// The per-pair state would not fit in memory.
-    #[error(
-        "{swimmers} swimmers × {tracers} tracers = {pairs} pairs per box (at most {max}): each \
-         pair holds its own state; use fewer tracers per box and more realizations"
-    )]
-    TooManyPairs {
-        /// Swimmers per box.
-        swimmers: u64,
-        /// Tracers per box.
-        tracers: u64,
-        /// Their product.
-        pairs: u64,
-        /// [`MAX_PAIRS`].
-        max: u64,
-    },
-    /// Time stepping outside a periodic box.
-    #[error("[measure.msd] method = \"timestep\" needs a periodic box (domain.bc = \"periodic\")")]
-    TimestepNeedsPeriodic,
-    /// A realization range outside `0..R`.
-    #[error("realizations {start}..{end} are not within 0..{count}")]
-    BadRange {
-        /// First index.
-        start: u64,
-        /// One past the last.
-        end: u64,
-        /// Realizations in the scene.
-        count: u64,
-    },
-    /// The thread pool could not be built.
-    #[error("could not start {threads} worker threads")]
-    ThreadPool {
-        /// Threads requested.
-        threads: usize,
-        /// The cause.
-        #[source]
-        source: rayon::ThreadPoolBuildError,
-    },
+/// Resolve the engine's plan from a validated scene and a seed, with the built-in effects.
+pub fn plan_from_scene(scene: &Scene, seed: u64) -> Result<Plan, EngineError> {
+    Plan::from_scene(scene, seed, &EffectRegistry::builtin())
 }
 
-/// Resolve the engine's plan from a validated scene and a seed.
-pub fn plan_from_scene(scene: &Scene, seed: u64) -> Result<Plan, EngineError> {
-    let msd = scene
-        .measures
-        .msd
-        .as_ref()
-        .ok_or(EngineError::NoMsdMeasure)?;
-    let side = match (scene.domain.boundary(), scene.domain.side()) {
-        (Boundary::Unbounded, _) | (_, None) => return Err(EngineError::Unbounded),
-        (_, Some(l)) => l,
-    };
-    let swimmers = scene
-        .suspension
-        .swimmers
-        .ok_or(EngineError::NoSwimmerCount)?;
-    let limit = u32::MAX as u64;
-    for (what, value) in [("swimmers", swimmers), ("tracers", scene.tracers)] {
-        if value > limit {
-            return Err(EngineError::TooLarge {
-                what,
-                value,
-                max: limit,
-            });
-        }
+/// The time loop of `[measure.msd] method`.
+pub fn time_loop(method: MsdMethod) -> Box<dyn TimeLoop> {
+    match method {
+        MsdMethod::Events => Box::new(EventLoop),
+        MsdMethod::Timestep { dt } => Box::new(crate::timestep::Timestep { dt }),
     }
-    if scene.effects.far_field.is_some() || scene.effects.near_field.is_some() {
-        let pairs = swimmers.saturating_mul(scene.tracers);
-        if pairs > MAX_PAIRS {
-            return Err(EngineError::TooManyPairs {
-                swimmers,
-                tracers: scene.tracers,
-                pairs,
-                max: MAX_PAIRS,
-            });
-        }
-    }
-    let mut times: Vec<f64> = msd
-        .times
-        .iter()
-        .copied()
-        .filter(|t| t.is_finite() && *t >= 0.0)
-        .collect();
-    times.sort_by(f64::total_cmp);
-    times.dedup();
-    Ok(Plan {
-        domain: scene.domain,
-        side,
-        kappa_over_v: scene.swimmer.kappa_over_v(),
-        speed: scene.swimmer.speed,
-        swimmer: scene.swimmer,
-        run_law: scene.run_law,
-        tumble: scene.tumble,
-        swimmers: swimmers as usize,
-        tracers: scene.tracers as usize,
-        effects: scene.effects,
-        pdf: scene
-            .measures
-            .pdf
-            .as_ref()
-            .map(|p| crate::measure::pdf::PdfPlan::new(&p.times, &times, scene.swimmer.radius)),
-        times,
-        seed,
-        simd: SimdPath::detect(),
-    })
 }
 
 /// Run `[measure.msd]` of `scene`: all `R` realizations on `threads` workers (0 = all cores),
@@ -238,6 +70,17 @@ pub fn plan_from_scene(scene: &Scene, seed: u64) -> Result<Plan, EngineError> {
 /// otherwise) unless `quiet`.
 pub fn run_msd(
     scene: &Scene,
+    seed: u64,
+    threads: usize,
+    quiet: bool,
+) -> Result<MsdResult, EngineError> {
+    run_msd_with(scene, &EffectRegistry::builtin(), seed, threads, quiet)
+}
+
+/// [`run_msd`] with the effects of `registry`.
+pub fn run_msd_with(
+    scene: &Scene,
+    registry: &EffectRegistry,
     seed: u64,
     threads: usize,
     quiet: bool,
@@ -254,8 +97,10 @@ pub fn run_msd(
         quiet,
         range: 0..r,
     };
-    let (meta, per) = run_realizations(scene, &spec)?;
-    Ok(MsdResult::assemble(meta, per))
+    let sup = Supervisor::new(&scene.name);
+    let run = run_supervised_with(scene, registry, &spec, &sup, |_, _| Ok::<(), ()>(()))?;
+    let per = run.done.into_iter().map(|(s, _)| s).collect();
+    Ok(MsdResult::assemble(run.meta, per))
 }
 
 /// Run the realizations `spec.range` of `scene`'s `[measure.msd]` and return their sums, in
@@ -319,7 +164,22 @@ where
     E: Send,
     F: Fn(&RealizationSums, f64) -> Result<(), E> + Sync,
 {
-    let plan = plan_from_scene(scene, spec.seed)?;
+    run_supervised_with(scene, &EffectRegistry::builtin(), spec, sup, on_done)
+}
+
+/// [`run_supervised`] with the effects of `registry`.
+pub fn run_supervised_with<E, F>(
+    scene: &Scene,
+    registry: &EffectRegistry,
+    spec: &RunRange,
+    sup: &Supervisor,
+    on_done: F,
+) -> Result<Supervised<E>, EngineError>
+where
+    E: Send,
+    F: Fn(&RealizationSums, f64) -> Result<(), E> + Sync,
+{
+    let plan = Plan::from_scene(scene, spec.seed, registry)?;
     let msd = scene
         .measures
         .msd
@@ -351,10 +211,9 @@ where
     let halted =
         || stop.load(std::sync::atomic::Ordering::Relaxed) || crate::interrupt::requested();
     let start = Instant::now();
-    let method = msd.method;
-    if matches!(method, MsdMethod::Timestep { .. }) && !plan.periodic() {
-        return Err(EngineError::TimestepNeedsPeriodic);
-    }
+    let time_loop = time_loop(msd.method);
+    time_loop.check(&plan)?;
+    let observers = ObserverSet::from_scene(scene);
     let per: Vec<Option<(RealizationSums, f64)>> = pool.install(|| {
         (a..b)
             .into_par_iter()
@@ -364,10 +223,7 @@ where
                     return None;
                 }
                 let t0 = Instant::now();
-                let out = match method {
-                    MsdMethod::Events => simulate(&plan, r),
-                    MsdMethod::Timestep { dt } => crate::timestep::simulate(&plan, dt, r),
-                };
+                let out = time_loop.simulate(&plan, r, &observers);
                 // The event loop stops early when interrupted: such sums are incomplete.
                 if crate::interrupt::requested() {
                     return None;
@@ -416,109 +272,6 @@ pub fn result_meta(scene: &Scene, plan: &Plan, spec: &RunRange, wall_s: f64) -> 
         planned: spec.range.end - spec.range.start,
         shard: None,
         simd: plan.simd.name(),
-        effects: crate::effects::build(plan, 0)
-            .iter()
-            .map(|e| e.name())
-            .collect(),
+        effects: plan.effect_names(),
     }
-}
-
-/// Write `msd.csv`, `summary.csv`, `scene.toml` (the resolved scene with the seed used and the
-/// stir version) and `msd.svg` (MSD(t) on log–log axes with the `6 D_bulk t` line, the fit
-/// window and the fitted line `c + 6 D t`) into the output set `out`.
-pub fn stage_msd_outputs(
-    scene: &Scene,
-    result: &MsdResult,
-    out: &mut crate::output::OutputSet,
-) -> Result<(), crate::output::OutputError> {
-    let io = |what: &'static str, path: &Path| {
-        let path = path.display().to_string();
-        move |source| crate::output::OutputError::Io { path, what, source }
-    };
-    let msd = result.msd_csv().map_err(io("format msd.csv", out.dir()))?;
-    out.write("msd.csv", &msd)?;
-    let summary = result
-        .summary_csv()
-        .map_err(io("format summary.csv", out.dir()))?;
-    out.write("summary.csv", &summary)?;
-    let mut resolved = scene.clone();
-    resolved.settings.seed = result.meta.seed;
-    resolved.settings.threads = result.meta.threads;
-    let toml = crate::scene::to_toml(&resolved, env!("CARGO_PKG_VERSION"));
-    out.write("scene.toml", toml.as_bytes())?;
-    // The engine knows D_bulk, not the estimator's D_rr: its reference line is 6 D_bulk t.
-    let m = &result.meta;
-    // Scene lengths and times are in units of a and a/V exactly when a = V = 1 (the defaults).
-    let unit = scene.swimmer.radius == 1.0 && scene.swimmer.speed == 1.0;
-    let (t_unit, msd_unit) = if unit {
-        ("time, a/V", "length², a²")
-    } else {
-        ("time", "length²")
-    };
-    let ratio = match (result.ratio(), result.ratio_stderr()) {
-        (Some(r), Some(s)) => format!("; D/D_bulk = {r:.3} ± {s:.3}"),
-        (Some(r), None) => format!("; D/D_bulk = {r:.3}"),
-        _ => String::new(),
-    };
-    let engine = match scene.measures.msd.as_ref().map(|m| m.method) {
-        Some(MsdMethod::Timestep { dt }) => format!("time stepping, dt = {dt}"),
-        _ => "event engine".to_string(),
-    };
-    let plot = crate::output::MsdPlot {
-        title: format!("MSD(t): {}", m.name),
-        x_label: format!("t ({t_unit})"),
-        y_label: format!("MSD(t) = ⟨|Δ|²⟩ ({msd_unit})"),
-        d_unit: "length²/time".to_string(),
-        series: vec![crate::output::Series {
-            label: format!("{} ({engine})", m.name),
-            points: result.plot_series(),
-            style: crate::output::Style::auto(0),
-        }],
-        references: vec![crate::output::DiffusionLine {
-            symbol: "D_bulk".to_string(),
-            d: m.d_bulk,
-        }],
-        fit: result.fit.map(|f| crate::output::MsdFit {
-            d: f.d,
-            d_stderr: f.d_stderr,
-            intercept: f.intercept,
-            t_min: f.t_min,
-            t_max: f.t_max,
-        }),
-        caption: vec![format!(
-            "{}: {} box L = {}, {} swimmers, {} tracers, {} realizations{ratio}.",
-            capitalized(&engine),
-            m.boundary.name(),
-            m.side,
-            m.swimmers,
-            m.tracers,
-            result.realizations,
-        )],
-    };
-    let svg = crate::output::msd_svg(&plot).map_err(io("draw msd.svg", out.dir()))?;
-    out.write("msd.svg", svg.as_bytes())
-}
-
-/// `s` with its first letter in upper case.
-fn capitalized(s: &str) -> String {
-    let mut c = s.chars();
-    c.next()
-        .map(|f| f.to_uppercase().chain(c).collect())
-        .unwrap_or_default()
-}
-
-/// Write the outputs of [`stage_msd_outputs`] into `out_dir` as one set (see
-/// [`crate::output::OutputSet`]), with a manifest.
-pub fn write_msd_outputs(
-    scene: &Scene,
-    result: &MsdResult,
-    out_dir: &Path,
-) -> Result<(), crate::output::OutputError> {
-    let mut set = crate::output::OutputSet::open(out_dir)?;
-    stage_msd_outputs(scene, result, &mut set)?;
-    set.commit(&crate::output::manifest(
-        &scene.name,
-        result.meta.seed,
-        &crate::scene::to_toml(scene, env!("CARGO_PKG_VERSION")),
-    ))
 }

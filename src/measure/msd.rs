@@ -19,9 +19,39 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::observer::{Counters, Observer, RealizationSums, Snapshot};
+use super::observer::{
+    Counters, Observer, ObserverSpec, ObserverSums, RealizationSums, Snapshot, Sums,
+};
 use crate::domain::Boundary;
 use crate::stats::{fit_line, jackknife, Tally};
+
+/// The MSD observer of `[measure.msd]`, over `times` output times: its outputs are `msd.csv`,
+/// `summary.csv` and `msd.svg` ([`super::msd_out`]).
+#[derive(Debug, Clone, Copy)]
+pub struct MsdSpec {
+    /// Output times.
+    pub times: usize,
+}
+
+impl ObserverSpec for MsdSpec {
+    fn name(&self) -> &'static str {
+        MsdSums::NAME
+    }
+
+    fn start(&self, channels: &[&'static str]) -> Box<dyn Observer> {
+        Box::new(MsdObserver::new(self.times, channels))
+    }
+
+    fn stage(
+        &self,
+        scene: &crate::scene::Scene,
+        result: &MsdResult,
+        out: &mut crate::output::OutputSet,
+    ) -> Result<Option<String>, crate::output::OutputError> {
+        super::msd_out::stage(scene, result, out)?;
+        Ok(Some(result.summary_text()))
+    }
+}
 
 /// The MSD observer's sums for one realization.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
@@ -34,6 +64,32 @@ pub struct MsdSums {
     /// Per output time, with channels: `Σ_i u_e·u_f` for `e ≤ f` in the order `(0,0), (0,1), …,
     /// (0,E−1), (1,1), …` (length²).
     pub cross: Vec<Vec<f64>>,
+}
+
+impl Sums for MsdSums {
+    const NAME: &'static str = "msd";
+}
+
+impl MsdSums {
+    /// The box's tracer-mean `[MSD, MSD_x, MSD_y, MSD_z]` at output index `m` over `tracers`
+    /// tracers (0 if none).
+    pub fn mean(&self, m: usize, tracers: u64) -> [f64; 4] {
+        if tracers == 0 {
+            return [0.0; 4];
+        }
+        let t = tracers as f64;
+        self.sq[m].map(|v| v / t)
+    }
+
+    /// The box's tracer mean of `u_e·u_f` at output index `m` over `tracers` tracers (0
+    /// without tracers or channels).
+    pub fn cross_mean(&self, m: usize, e: usize, f: usize, tracers: u64) -> f64 {
+        let n = self.channels.len();
+        match self.cross.get(m) {
+            Some(c) if tracers > 0 && e < n && f < n => c[pair_index(e, f, n)] / tracers as f64,
+            _ => 0.0,
+        }
+    }
 }
 
 /// The index of the channel pair `(e, f)`, `e ≤ f`, among `n` channels.
@@ -95,30 +151,39 @@ impl Observer for MsdObserver {
         }
     }
 
-    fn finish(self: Box<Self>, out: &mut RealizationSums) {
-        out.msd = self.sums;
+    fn finish(self: Box<Self>) -> ObserverSums {
+        self.sums.encode()
     }
 }
 
-impl RealizationSums {
-    /// The box's tracer-mean `[MSD, MSD_x, MSD_y, MSD_z]` at output index `m` (0 if no tracers).
-    pub fn mean(&self, m: usize) -> [f64; 4] {
-        if self.tracers == 0 {
-            return [0.0; 4];
-        }
-        let t = self.tracers as f64;
-        self.msd.sq[m].map(|v| v / t)
+/// One realization's MSD sums with its tracer count, decoded once for the statistics.
+pub struct BoxSums {
+    /// The sums.
+    pub sums: MsdSums,
+    /// Tracers in the box.
+    pub tracers: u64,
+}
+
+impl BoxSums {
+    /// The MSD sums of every realization of `per`, in order (empty sums for a realization
+    /// without them).
+    pub fn of(per: &[RealizationSums]) -> Vec<BoxSums> {
+        per.iter()
+            .map(|r| BoxSums {
+                sums: r.get::<MsdSums>().unwrap_or_default(),
+                tracers: r.tracers,
+            })
+            .collect()
     }
 
-    /// The box's tracer mean of `u_e·u_f` at output index `m` (0 without tracers or channels).
+    /// See [`MsdSums::mean`].
+    pub fn mean(&self, m: usize) -> [f64; 4] {
+        self.sums.mean(m, self.tracers)
+    }
+
+    /// See [`MsdSums::cross_mean`].
     pub fn cross_mean(&self, m: usize, e: usize, f: usize) -> f64 {
-        let n = self.msd.channels.len();
-        match self.msd.cross.get(m) {
-            Some(c) if self.tracers > 0 && e < n && f < n => {
-                c[pair_index(e, f, n)] / self.tracers as f64
-            }
-            _ => 0.0,
-        }
+        self.sums.cross_mean(m, e, f, self.tracers)
     }
 }
 
@@ -214,6 +279,8 @@ pub struct MsdResult {
     pub fit: Option<DiffusivityFit>,
     /// With two or more effects: each effect's own long-time fit (`MSD_e = c + 6 D_e t`).
     pub effect_fits: Vec<(String, Option<DiffusivityFit>)>,
+    /// The effect channels, in channel order (empty with a single effect).
+    pub channels: Vec<String>,
     /// Work counters summed over realizations.
     pub counters: Counters,
     /// Things the user should know (e.g. why an error bar is missing).
@@ -221,11 +288,7 @@ pub struct MsdResult {
 }
 
 /// `n, Σx, Σx²` over realizations of one series (a box mean at each output time).
-fn tally_series(
-    per: &[RealizationSums],
-    m_times: usize,
-    v: impl Fn(&RealizationSums, usize) -> f64,
-) -> Vec<Tally> {
+fn tally_series(per: &[BoxSums], m_times: usize, v: impl Fn(&BoxSums, usize) -> f64) -> Vec<Tally> {
     let mut t = vec![Tally::default(); m_times];
     for r in per {
         for (m, slot) in t.iter_mut().enumerate() {
@@ -274,8 +337,8 @@ fn fit_series(
     meta: &ResultMeta,
     idx: &[usize],
     tl: &[Tally],
-    per: &[RealizationSums],
-    v: impl Fn(&RealizationSums, usize) -> f64,
+    per: &[BoxSums],
+    v: impl Fn(&BoxSums, usize) -> f64,
 ) -> Option<DiffusivityFit> {
     let xs: Vec<f64> = idx.iter().map(|&m| meta.times[m]).collect();
     let curve = |skip: Option<usize>| -> Vec<f64> {
@@ -312,11 +375,12 @@ impl MsdResult {
     /// depend on how they were scheduled, or on how a run was split and merged).
     pub fn assemble(meta: ResultMeta, mut per_realization: Vec<RealizationSums>) -> MsdResult {
         per_realization.sort_by_key(|r| r.index);
-        let per = &per_realization;
+        let boxes = BoxSums::of(&per_realization);
+        let per = &boxes;
         let m_times = meta.times.len();
         let mut counters = Counters::default();
         let mut samples = 0u64;
-        for r in per {
+        for r in &per_realization {
             counters.merge(&r.counters);
             samples += r.tracers;
         }
@@ -333,7 +397,7 @@ impl MsdResult {
             .collect();
         let channels: Vec<String> = per
             .first()
-            .map(|r| r.msd.channels.clone())
+            .map(|r| r.sums.channels.clone())
             .unwrap_or_default();
         let nc = channels.len();
         let pairs: Vec<(usize, usize)> =
@@ -377,6 +441,7 @@ impl MsdResult {
             per_realization,
             fit,
             effect_fits,
+            channels,
             counters,
             warnings,
         }
@@ -415,11 +480,7 @@ impl MsdResult {
 
     /// The channel pairs `(e, f)`, `e ≤ f`, in [`pair_index`] order.
     pub fn channel_pairs(&self) -> Vec<(String, String)> {
-        let ch = self
-            .per_realization
-            .first()
-            .map(|r| r.msd.channels.clone())
-            .unwrap_or_default();
+        let ch = &self.channels;
         let n = ch.len();
         (0..n)
             .flat_map(|e| (e..n).map(move |f| (e, f)))

@@ -1,10 +1,30 @@
-//! The observer interface and the per-realization sums.
+//! The observer interfaces, the set of observers a run records, and the per-realization sums.
+//!
+//! # Observers
+//! An observer is a kind ([`ObserverSpec`]: its name, how it starts recording a realization,
+//! how it stages its outputs) and its recording of one realization ([`Observer`]: it sees the
+//! [`Snapshot`] of every output time, then leaves its sums). The [`ObserverSet`] is built once
+//! from the scene ([`ObserverSet::from_scene`]); both time loops start it for each
+//! realization ([`ObserverSet::start`]) and feed it.
+//!
+//! # Sums
+//! Each observer's sums of one realization are stored under its name in the realization's
+//! [`RealizationSums`], through one trait ([`Sums`]): they serialize generically
+//! ([`ObserverSums`], numbers in shortest round-trip form, so the journal reads them back bit
+//! for bit) and are decoded by the observer that wrote them. Runs split over realization
+//! ranges and merged give the same list of realizations, and each observer reduces it in
+//! index order, so the result is the same bit for bit.
 
 use std::collections::BTreeMap;
+use std::sync::Arc;
 
+use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::msd::MsdSums;
+use crate::output::{OutputError, OutputSet};
+use crate::scene::Scene;
+
+use super::msd::MsdResult;
 
 /// What the loop shows the observers at output time `t` (index `m`): every tracer's reported
 /// displacement since `t = 0` (length), total and per effect.
@@ -20,14 +40,173 @@ pub struct Snapshot<'a> {
     pub channels: &'a [(&'static str, [&'a [f64]; 3])],
 }
 
-/// Something measured at output times. Each realization builds its own observers and feeds
-/// them in time order; at the end they leave their sums in the realization's
-/// [`RealizationSums`].
-pub trait Observer {
+/// One observer's recording of one realization: fed in time order, then it leaves its sums.
+pub trait Observer: Send {
     /// Record the snapshot.
     fn observe(&mut self, snap: &Snapshot);
-    /// Leave the sums in `out`.
-    fn finish(self: Box<Self>, out: &mut RealizationSums);
+    /// The sums (see [`Sums`]).
+    fn finish(self: Box<Self>) -> ObserverSums;
+}
+
+/// An observer of the engine's runs: its name (the key of its sums), its recording of each
+/// realization, and its outputs.
+pub trait ObserverSpec: Send + Sync {
+    /// The observer's name: its sums are stored under it.
+    fn name(&self) -> &'static str;
+
+    /// Start recording a realization whose effects are `channels` (in channel order).
+    fn start(&self, channels: &[&'static str]) -> Box<dyn Observer>;
+
+    /// Stage the observer's outputs for the run `result` of `scene` into `out` (from
+    /// `result.per_realization`, in index order), and return its summary for the terminal.
+    fn stage(
+        &self,
+        _scene: &Scene,
+        _result: &MsdResult,
+        _out: &mut OutputSet,
+    ) -> Result<Option<String>, OutputError> {
+        Ok(None)
+    }
+}
+
+/// One observer's sums for one realization, in a form that serializes generically (a JSON
+/// value: numbers are kept bit for bit).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(transparent)]
+pub struct ObserverSums(serde_json::Value);
+
+impl ObserverSums {
+    /// No sums (an observer that keeps what it sees outside the realization's sums).
+    pub fn empty() -> ObserverSums {
+        ObserverSums(serde_json::Value::Null)
+    }
+}
+
+/// The typed sums of an observer: stored under [`Sums::NAME`] in [`RealizationSums`].
+pub trait Sums: Serialize + DeserializeOwned {
+    /// The observer's name.
+    const NAME: &'static str;
+
+    /// The sums as stored.
+    fn encode(&self) -> ObserverSums {
+        // Plain data (numbers, strings, vectors, maps with string keys) always serializes;
+        // `Null` would only stand for a type that cannot, which no observer's sums are.
+        ObserverSums(serde_json::to_value(self).unwrap_or(serde_json::Value::Null))
+    }
+
+    /// The sums of `stored`, when they are sums of this type.
+    fn decode(stored: &ObserverSums) -> Option<Self> {
+        Self::deserialize(&stored.0).ok()
+    }
+}
+
+/// The observers of a run, in order.
+#[derive(Clone, Default)]
+pub struct ObserverSet {
+    observers: Vec<Arc<dyn ObserverSpec>>,
+}
+
+impl std::fmt::Debug for ObserverSet {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_tuple("ObserverSet").field(&self.names()).finish()
+    }
+}
+
+impl ObserverSet {
+    /// No observer.
+    pub fn empty() -> ObserverSet {
+        ObserverSet::default()
+    }
+
+    /// The observers `scene`'s `[measure.msd]` run records: the MSD, and the displacement
+    /// histograms with `[measure.pdf]`.
+    pub fn from_scene(scene: &Scene) -> ObserverSet {
+        let times = scene
+            .measures
+            .msd
+            .as_ref()
+            .map(super::output_times)
+            .unwrap_or_default();
+        let mut set = ObserverSet::empty();
+        set.push(Arc::new(super::msd::MsdSpec { times: times.len() }));
+        if let Some(p) = &scene.measures.pdf {
+            let plan = super::pdf::PdfPlan::new(&p.times, &times, scene.swimmer.radius);
+            set.push(Arc::new(super::pdf::PdfSpec { plan }));
+        }
+        set
+    }
+
+    /// Add `o` after the others.
+    pub fn push(&mut self, o: Arc<dyn ObserverSpec>) -> &mut ObserverSet {
+        self.observers.push(o);
+        self
+    }
+
+    /// [`ObserverSet::push`], by value.
+    pub fn with(mut self, o: Arc<dyn ObserverSpec>) -> ObserverSet {
+        self.push(o);
+        self
+    }
+
+    /// The observers' names, in order.
+    pub fn names(&self) -> Vec<&'static str> {
+        self.observers.iter().map(|o| o.name()).collect()
+    }
+
+    /// Start recording a realization whose effects are `channels`.
+    pub fn start(&self, channels: &[&'static str]) -> Recording {
+        Recording {
+            observers: self
+                .observers
+                .iter()
+                .map(|o| (o.name(), o.start(channels)))
+                .collect(),
+        }
+    }
+
+    /// Stage every observer's outputs for the run `result` of `scene` into `out`; returns
+    /// their summaries, in order.
+    pub fn stage(
+        &self,
+        scene: &Scene,
+        result: &MsdResult,
+        out: &mut OutputSet,
+    ) -> Result<Vec<String>, OutputError> {
+        let mut texts = Vec::new();
+        for o in &self.observers {
+            texts.extend(o.stage(scene, result, out)?);
+        }
+        Ok(texts)
+    }
+}
+
+/// The recordings of one realization by every observer of a set.
+pub struct Recording {
+    observers: Vec<(&'static str, Box<dyn Observer>)>,
+}
+
+impl Recording {
+    /// Every observer records the snapshot.
+    pub fn observe(&mut self, snap: &Snapshot) {
+        for (_, o) in self.observers.iter_mut() {
+            o.observe(snap);
+        }
+    }
+
+    /// The realization's sums: index `r`, `tracers` tracers, its work `counters`, and every
+    /// observer's sums.
+    pub fn finish(self, r: u64, tracers: u64, counters: Counters) -> RealizationSums {
+        RealizationSums {
+            index: r,
+            tracers,
+            counters,
+            sums: self
+                .observers
+                .into_iter()
+                .map(|(name, o)| (name.to_string(), o.finish()))
+                .collect(),
+        }
+    }
 }
 
 /// Work counters by name (`events`, `pair_evaluations`, …; see `summary.csv`), summed exactly.
@@ -35,6 +214,15 @@ pub trait Observer {
 pub struct Counters(pub BTreeMap<String, u64>);
 
 impl Counters {
+    /// Every counter of `names` at 0.
+    pub fn with_names<'a>(names: impl IntoIterator<Item = &'a str>) -> Counters {
+        let mut c = Counters::default();
+        for name in names {
+            c.add(name, 0);
+        }
+        c
+    }
+
     /// The count named `name` (0 when it was never counted).
     pub fn get(&self, name: &str) -> u64 {
         self.0.get(name).copied().unwrap_or(0)
@@ -60,11 +248,20 @@ pub struct RealizationSums {
     pub index: u64,
     /// Tracers in the box.
     pub tracers: u64,
-    /// The MSD observer's sums.
-    pub msd: MsdSums,
     /// Work done.
     pub counters: Counters,
-    /// The pdf observer's histograms (`[measure.pdf]`; `None` without it).
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub pdf: Option<super::pdf::PdfSums>,
+    /// Every observer's sums, by the observer's name.
+    pub sums: BTreeMap<String, ObserverSums>,
+}
+
+impl RealizationSums {
+    /// The sums of type `S` (stored under `S::NAME`), when this realization has them.
+    pub fn get<S: Sums>(&self) -> Option<S> {
+        self.sums.get(S::NAME).and_then(S::decode)
+    }
+
+    /// Store `sums` under `S::NAME`.
+    pub fn put<S: Sums>(&mut self, sums: &S) {
+        self.sums.insert(S::NAME.to_string(), sums.encode());
+    }
 }

@@ -20,7 +20,8 @@
 //!
 //! # Storage
 //! While a realization runs, the observer holds two dense histograms (7296 counters, 58 kB each),
-//! reset after every output time. What it leaves in [`RealizationSums::pdf`] is sparse: per
+//! reset after every output time. What it leaves in the realization's sums ([`PdfSums`]) is
+//! sparse: per
 //! output time, the nonzero bins as `[lowest value, count]` pairs, at most `min(4T, bins)`
 //! pairs of 16 bytes for `T` tracers. Sums of different realizations add bin by bin
 //! ([`PdfSums::merge`]), exactly, in any order.
@@ -28,7 +29,7 @@
 use hdrhistogram::Histogram;
 use serde::{Deserialize, Serialize};
 
-use super::observer::{Observer, RealizationSums, Snapshot};
+use super::observer::{Observer, ObserverSpec, ObserverSums, Snapshot, Sums};
 
 /// The quantum `q` in swimmer radii.
 pub const QUANTUM_PER_RADIUS: f64 = 1e-12;
@@ -160,6 +161,38 @@ pub struct PdfSums {
     pub r: Vec<Bins>,
 }
 
+impl Sums for PdfSums {
+    const NAME: &'static str = "pdf";
+}
+
+/// The displacement-histogram observer of `[measure.pdf]`: its outputs are `pdf.csv`,
+/// `exceedance.csv`, `tails.csv`, `pdf.svg` and `pdf_rescaled.svg` ([`super::pdf_out`]).
+#[derive(Debug, Clone)]
+pub struct PdfSpec {
+    /// Its times and binning.
+    pub plan: PdfPlan,
+}
+
+impl ObserverSpec for PdfSpec {
+    fn name(&self) -> &'static str {
+        PdfSums::NAME
+    }
+
+    fn start(&self, _channels: &[&'static str]) -> Box<dyn Observer> {
+        Box::new(PdfObserver::new(&self.plan))
+    }
+
+    fn stage(
+        &self,
+        scene: &crate::scene::Scene,
+        result: &super::msd::MsdResult,
+        out: &mut crate::output::OutputSet,
+    ) -> Result<Option<String>, crate::output::OutputError> {
+        let p = super::pdf_out::stage_pdf_outputs(scene, result, out)?;
+        Ok(p.map(|p| p.summary_text()))
+    }
+}
+
 /// Why two [`PdfSums`] cannot be merged.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 #[error("pdf sums of different plans (quantization or output times differ) cannot be merged")]
@@ -182,7 +215,7 @@ impl PdfSums {
     }
 }
 
-/// What the engine's plan says about `[measure.pdf]`.
+/// Which of the engine's output times `[measure.pdf]` records, and how.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PdfPlan {
     /// Output indices to observe (into the plan's times), ascending.
@@ -358,7 +391,7 @@ impl Observer for PdfObserver {
         self.sums.r.push(self.cr.take(above_r));
     }
 
-    fn finish(self: Box<Self>, out: &mut RealizationSums) {
-        out.pdf = Some(self.sums);
+    fn finish(self: Box<Self>) -> ObserverSums {
+        self.sums.encode()
     }
 }

@@ -213,7 +213,12 @@ impl PdfResult {
     /// The statistics of the pdf sums of `per` (realizations in index order), or `None` when
     /// no realization carries pdf sums.
     pub fn assemble(per: &[RealizationSums], opts: &PdfOptions) -> Option<PdfResult> {
-        let sums: Vec<&super::pdf::PdfSums> = per.iter().filter_map(|r| r.pdf.as_ref()).collect();
+        let owned: Vec<super::pdf::PdfSums> = per
+            .iter()
+            .filter_map(|r| r.get::<super::pdf::PdfSums>())
+            .collect();
+        let sums: Vec<&super::pdf::PdfSums> = owned.iter().collect();
+        let boxes = super::msd::BoxSums::of(per);
         let first = *sums.first()?;
         let q = first.quantization;
         let edges = Edges {
@@ -227,7 +232,7 @@ impl PdfResult {
             .iter()
             .map(|&m| {
                 let mut t = Tally::default();
-                for r in per {
+                for r in &boxes {
                     let v = r.mean(m);
                     t.push((v[1] + v[2] + v[3]) / 3.0);
                 }
@@ -413,21 +418,18 @@ fn exceedance<'a>(groups: impl Iterator<Item = &'a Bins>, edge: u64) -> (Option<
 /// each bin at its midpoint (the zero bin at 0) as the tail statistics take them; values beyond
 /// the recordable range are left out. Empty when no realization carries pdf sums.
 pub fn x_groups(per: &[RealizationSums], m: usize) -> Vec<Vec<Weighted>> {
-    let Some(q) = per
+    let sums: Vec<super::pdf::PdfSums> = per
         .iter()
-        .find_map(|r| r.pdf.as_ref())
-        .map(|p| p.quantization)
-    else {
+        .filter_map(|r| r.get::<super::pdf::PdfSums>())
+        .collect();
+    let Some(q) = sums.first().map(|p| p.quantization) else {
         return Vec::new();
     };
     let e = Edges {
         h: q.histogram(),
         q,
     };
-    per.iter()
-        .filter_map(|r| r.pdf.as_ref())
-        .map(|s| bin_points(&e, &s.x[m]))
-        .collect()
+    sums.iter().map(|s| bin_points(&e, &s.x[m])).collect()
 }
 
 /// The bins of `b` as weighted points at their midpoints.

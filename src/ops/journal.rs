@@ -2,7 +2,7 @@
 //! engine), kept in the output folder so that an interrupted or killed run can continue and
 //! shards of one run can be merged.
 //!
-//! # Format (`journal.stir`, format 1)
+//! # Format (`journal.stir`, format 2)
 //! ```text
 //! "STIRJRN1"                          8 bytes, the magic
 //! frame: header                       what the records belong to (JSON, [`Header`])
@@ -40,7 +40,7 @@ pub const JOURNAL_FILE: &str = "journal.stir";
 /// The first bytes of a journal.
 pub const MAGIC: &[u8; 8] = b"STIRJRN1";
 /// The format number in [`Header::format`].
-pub const FORMAT: u32 = 1;
+pub const FORMAT: u32 = 2;
 /// Longest frame accepted on reading (a corrupt length must not allocate gigabytes).
 pub const MAX_FRAME: u32 = 1 << 30;
 /// Records are flushed to disk at most this often (and at the end).

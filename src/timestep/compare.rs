@@ -17,7 +17,7 @@
 
 use serde::Serialize;
 
-use crate::engine::MsdResult;
+use crate::measure::msd::{BoxSums, MsdResult};
 use crate::stats::Estimate;
 
 /// One row of `cost.csv`.
@@ -116,9 +116,10 @@ pub fn paired_msd_difference(a: &MsdResult, b: &MsdResult, m: usize) -> Option<E
     if n < 2 || pb.len() != n || pa.iter().zip(pb).any(|(x, y)| x.index != y.index) {
         return None;
     }
-    let d: Vec<f64> = pa
+    let (ba, bb) = (BoxSums::of(pa), BoxSums::of(pb));
+    let d: Vec<f64> = ba
         .iter()
-        .zip(pb)
+        .zip(&bb)
         .map(|(x, y)| x.mean(m)[0] - y.mean(m)[0])
         .collect();
     let mean = d.iter().sum::<f64>() / n as f64;

@@ -1,11 +1,13 @@
 //! Time stepping (`[measure.msd] method = "timestep"`): the paper's kind of simulation, as a
-//! baseline for the event engine. Only the time loop differs from [`crate::engine`]: the same
-//! plan, random streams, population, domain, kernels, observers and per-realization sums.
+//! baseline for the event engine. Only the time loop differs from the event loop
+//! (`crate::engine::event_loop`): the same plan, random streams, population, domain, kernels,
+//! observers and per-realization sums ([`crate::world`]).
 //!
 //! # The model
-//! Every tracer moves with the superposed velocity of all swimmers ([`field`]: the stresslet
-//! for `far_field`, the full squirmer field for the pairs within `R_near` with `near_field`),
-//! plus thermal noise with `thermal`. Nothing is held fixed. The swimmers are those of the
+//! Every tracer moves with the superposed velocities of the effects ([`StepEffect`],
+//! [`Motion::Velocity`]: the stresslet of every swimmer with `far_field`, the full squirmer
+//! field for the pairs within `R_near` with `near_field`), plus their increments
+//! ([`Motion::Increment`]: thermal noise with `thermal`). Nothing is held fixed. The swimmers are those of the
 //! event engine, drawn identically: the same run starts, directions, run lengths and tumbles
 //! for the same seed and realization (they do not feel the tracers), so the two methods differ
 //! only in how the tracers move.
@@ -14,8 +16,9 @@
 //! Explicit second-order Runge–Kutta (Heun's method, the trapezoidal predictor–corrector), with
 //! a fixed step `dt` (`[measure.msd.timestep] dt`): from `t₀` to `t₁ = t₀ + h`,
 //! `x* = x + h v(x, t₀) + σ ξ`, `x₁ = x + (h/2)[v(x, t₀) + v(x*, t₁)] + σ ξ`, where the swimmers
-//! are at their exact positions at `t₀` and `t₁`. Thermal noise is additive, `σ = √(2 D_T h)`
-//! times three standard normal deviates per tracer (the stochastic Heun scheme). Steps lie on
+//! are at their exact positions at `t₀` and `t₁`. Increments are additive (thermal noise:
+//! `σ ξ`, `σ = √(2 D_T h)` times three standard normal deviates per tracer, the stochastic
+//! Heun scheme). Steps lie on
 //! the grid `n·dt`, cut at every output time so that each is reached exactly.
 //!
 //! A run end at `τ` inside a step changes one swimmer's field there. Its share of the step is
@@ -23,7 +26,8 @@
 //! `[τ, t₁]` with the new one, at positions interpolated along the predictor,
 //! `x(τ) = x + ((τ − t₀)/h)(x* − x)`: the stage terms at `t₀` and `t₁` are reweighted from `h/2`
 //! to the pieces' halves, and the two terms at `τ` added (four passes of that swimmer over the
-//! tracers; the new run's pairs are classified at `x(τ)`). The step stays second order
+//! tracers, [`StepEffect::velocity_of`]; the new run's pairs are classified at `x(τ)`,
+//! [`StepEffect::run_start`]). The step stays second order
 //! (`tests/timestep.rs`: without the pieces the order drops to 1), at a cost of `4T` lanes per
 //! run end instead of another `2NT` step. Local error `O(h³)`, global `O(dt²)` for the
 //! deterministic part.
@@ -31,132 +35,103 @@
 //! # Streams
 //! `rng::stream(seed, Purpose::Realization, r)` as in the event engine (tracers, then the
 //! swimmers, then one tumble and one run per run end), and
-//! `rng::stream(seed, Purpose::TimestepThermal, r)` for the noise.
+//! `rng::stream(seed, Purpose::TimestepThermal, r)` for the noise (`crate::effects::thermal`).
 //!
 //! # Domain
 //! Periodic boxes only (validation refuses the antipodal convention for this method: its
 //! re-injection is about each tracer, so moving tracers have no common frame). Swimmers keep
 //! lab positions wrapped into the cube; each pair acts through the minimum image.
+//!
+//! # Per effect
+//! Each effect's share of a step (its velocity integrated by the scheme, or its increment) goes
+//! to its channel; the total is their sum in channel order. After a step, effects with bodies
+//! move the tracers left inside one ([`StepEffect::constrain`]); the move is that effect's.
 
 pub mod compare;
-pub mod field;
 
 use nalgebra::Vector3;
-use rand::RngExt;
-use rand_distr::StandardNormal;
 
 use crate::domain::Cube;
-use crate::engine::population::{draw_point, Population};
-use crate::engine::Plan;
-use crate::measure::msd::MsdObserver;
-use crate::measure::{Counters, Observer, RealizationSums, Snapshot};
+use crate::measure::{Counters, ObserverSet, RealizationSums, Snapshot};
 use crate::rng::{stream, Purpose, Stream};
-use field::{soa, Pairs, Soa};
+use crate::world::place::{draw_tracers, outside_bodies};
+use crate::world::{
+    soa, Candidates, EngineError, Motion, Plan, Population, Soa, Stage, StepEffect, TimeLoop,
+};
 
 /// Counters of time stepping only (with the event engine's, see `summary.csv`).
 pub const COUNTERS: [&str; 1] = ["time_steps"];
 
-/// Which channel each part of the velocity goes to (`None` without channels).
-#[derive(Clone, Copy)]
-struct Channels {
-    far: Option<usize>,
-    near: Option<usize>,
-    thermal: Option<usize>,
+/// Time stepping with step `dt` (time, > 0) ([`TimeLoop`]): `method = "timestep"`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Timestep {
+    /// The step (time).
+    pub dt: f64,
 }
 
-/// Simulate realization `r` of `plan` with time step `dt` (time, > 0) and return its sums and
-/// counters, as [`crate::engine::simulate`] does. `plan` must be periodic (validation
-/// ensures it; [`crate::engine::run_realizations`] checks it).
-pub fn simulate(plan: &Plan, dt: f64, r: u64) -> RealizationSums {
-    simulate_with(plan, dt, r, Vec::new())
+impl TimeLoop for Timestep {
+    fn check(&self, plan: &Plan) -> Result<(), EngineError> {
+        if plan.periodic() {
+            Ok(())
+        } else {
+            Err(EngineError::TimestepNeedsPeriodic)
+        }
+    }
+
+    fn simulate(&self, plan: &Plan, r: u64, observers: &ObserverSet) -> RealizationSums {
+        simulate(plan, self.dt, r, observers)
+    }
 }
 
-/// [`simulate`] with `extra` observers after the MSD observer: each sees every snapshot and
-/// leaves its sums in the result (tests use one to read the tracers' displacements).
-pub fn simulate_with(
-    plan: &Plan,
-    dt: f64,
-    r: u64,
-    extra: Vec<Box<dyn Observer>>,
-) -> RealizationSums {
+/// One effect of the realization, with what the loop needs to know of it.
+struct Part {
+    step: Box<dyn StepEffect>,
+    motion: Motion,
+    /// It acts through the swimmers' runs.
+    swimmer: bool,
+    /// An effect after it resolves pairs itself, so what it hands on at a run start is kept.
+    hands_on: bool,
+    constrains: bool,
+}
+
+/// Simulate realization `r` of `plan` with time step `dt` (time, > 0), observed by
+/// `observers`, and return its sums and counters, as the event loop does. `plan` must be
+/// periodic ([`Timestep::check`]).
+pub fn simulate(plan: &Plan, dt: f64, r: u64, observers: &ObserverSet) -> RealizationSums {
     let mut rng = stream(plan.seed, Purpose::Realization, r);
     let cube = Cube::new(plan.side);
     let nt = plan.tracers;
-    let lab: Vec<Vector3<f64>> = (0..nt).map(|_| draw_point(&mut rng, plan.side)).collect();
-    // The channel order of the event engine: the registry's.
-    let names: Vec<&'static str> = crate::effects::build(plan, r)
-        .iter()
-        .map(|e| e.name())
-        .collect();
-    let ch_of = |n: &str| {
-        (names.len() > 1)
-            .then(|| names.iter().position(|m| *m == n))
-            .flatten()
-    };
-    let ch = Channels {
-        far: ch_of("far_field"),
-        near: ch_of("near_field"),
-        thermal: ch_of("thermal"),
-    };
-    let nch = if names.len() > 1 { names.len() } else { 0 };
-    let t_final = plan.times.last().copied().unwrap_or(0.0);
-    let swimmer_effects = plan.effects.far_field.is_some() || plan.effects.near_field.is_some();
-    let with_swimmers = swimmer_effects && plan.swimmers > 0 && nt > 0;
-    let mut lab = lab;
-    let drawn = with_swimmers.then(|| Population::draw(plan, &mut rng, t_final));
-    if let (Some((_, swimmer_lab)), Some(_)) = (&drawn, plan.effects.near_field) {
+    let mut lab = draw_tracers(plan, &mut rng);
+    let names = plan.effect_names();
+    let t_final = plan.t_final();
+    let drawn = plan
+        .with_swimmers()
+        .then(|| Population::draw(plan, &mut rng, t_final));
+    if let (Some((_, swimmer_lab)), true) = (&drawn, plan.has_bodies()) {
         // As in the event engine: tracers are fluid particles, outside the bodies.
-        crate::engine::event_loop::place_outside_bodies(plan, r, swimmer_lab, &mut lab);
+        outside_bodies(plan, r, swimmer_lab, &mut lab);
     }
     let mut pos: Soa = [
         lab.iter().map(|p| p.x).collect(),
         lab.iter().map(|p| p.y).collect(),
         lab.iter().map(|p| p.z).collect(),
     ];
-    let mut sw = drawn.map(|(pop, _)| {
-        let mut pairs = Pairs::new(plan);
+    let mut st = Stepper::new(plan, r);
+    let mut pop = drawn.map(|(pop, _)| pop);
+    if let Some(pop) = &pop {
         for j in 0..pop.len() {
-            pairs.classify(j, &pop, &pos);
+            st.run_start(j, pop, &pos);
         }
-        (pop, pairs)
-    });
-    let thermal_sigma = plan
-        .effects
-        .thermal
-        .map(|t| t.diffusivity)
-        .filter(|d| *d > 0.0 && nt > 0);
-    let mut st = Stepper {
-        plan,
-        cube,
-        ch,
-        u: soa(nt),
-        channels: (0..nch).map(|_| soa(nt)).collect(),
-        star: soa(nt),
-        v: [soa(nt), soa(nt), soa(nt), soa(nt)],
-        noise: soa(nt),
-        moved: soa(nt),
-        xs: Vec::new(),
-        pred: soa(nt),
-        xt: soa(nt),
-        corr: [soa(nt), soa(nt)],
-        seg: Vec::new(),
-        t_final,
-        thermal: thermal_sigma,
-        noise_rng: stream(plan.seed, Purpose::TimestepThermal, r),
-        steps: 0,
-        increments: 0,
-    };
-    let moves = with_swimmers || thermal_sigma.is_some();
-    let mut counters = Counters::default();
-    for name in crate::effects::counter_names().into_iter().chain(COUNTERS) {
-        counters.add(name, 0);
     }
-    let mut observers: Vec<Box<dyn Observer>> =
-        vec![Box::new(MsdObserver::new(plan.times.len(), &names))];
-    if let Some(p) = &plan.pdf {
-        observers.push(Box::new(crate::measure::pdf::PdfObserver::new(p)));
-    }
-    observers.extend(extra);
+    let moves = pop.is_some() || st.parts.iter().any(|p| !p.swimmer && p.step.moves());
+    let mut counters = Counters::with_names(
+        plan.counters
+            .iter()
+            .copied()
+            .chain(["events"])
+            .chain(COUNTERS),
+    );
+    let mut recording = observers.start(&names);
     let (mut t, mut n) = (0.0f64, 1u64);
     for (m, &t_out) in plan.times.iter().enumerate() {
         while moves && t < t_out {
@@ -164,15 +139,15 @@ pub fn simulate_with(
                 n += 1;
             }
             let t1 = ((n as f64) * dt).min(t_out);
-            let inside = st.step(t, t1, &mut pos, sw.as_mut(), &mut rng);
+            let inside = st.step(t, t1, &mut pos, pop.as_mut(), &mut rng);
             counters.add("events", inside);
             t = t1;
-            if let Some((pop, pairs)) = sw.as_mut() {
+            if let Some(pop) = pop.as_mut() {
                 while let Some(ev) = pop.pop_until(t) {
                     let j = ev.swimmer as usize;
                     pop.advance_position(j, cube);
                     pop.start_next_run(j, ev.time, t_final, plan, &mut rng);
-                    pairs.classify(j, pop, &pos);
+                    st.run_start(j, pop, &pos);
                     counters.add("events", 1);
                 }
             }
@@ -182,75 +157,142 @@ pub fn simulate_with(
             .zip(&st.channels)
             .map(|(n, [x, y, z])| (*n, [&x[..], &y[..], &z[..]]))
             .collect();
-        let snap = Snapshot {
+        recording.observe(&Snapshot {
             m,
             t: t_out,
             total: [&st.u[0], &st.u[1], &st.u[2]],
             channels: &views,
-        };
-        for o in observers.iter_mut() {
-            o.observe(&snap);
+        });
+    }
+    for p in &st.parts {
+        for (name, v) in p.step.counters() {
+            counters.add(name, v);
         }
     }
-    if let Some((_, pairs)) = &sw {
-        counters.add("pair_evaluations", pairs.lanes);
-        counters.add("excluded_passes", pairs.excluded);
-        counters.add("near_pairs", pairs.near_pairs);
-        counters.add("integrator_steps", pairs.near_evaluations);
-        counters.add("body_contacts", pairs.body_contacts);
-    }
-    counters.add("thermal_increments", st.increments);
     counters.add("time_steps", st.steps);
-    let mut out = RealizationSums {
-        index: r,
-        tracers: nt as u64,
-        msd: Default::default(),
-        pdf: None,
-        counters,
-    };
-    for o in observers {
-        o.finish(&mut out);
-    }
-    out
+    recording.finish(r, nt as u64, counters)
 }
 
 /// The state a step updates, and its scratch.
 struct Stepper<'a> {
     plan: &'a Plan,
     cube: Cube,
-    ch: Channels,
+    parts: Vec<Part>,
     /// Unwrapped total displacement since `t = 0` (length).
     u: Soa,
-    /// Per effect (with two or more effects), in the registry's order.
+    /// Per effect (with two or more effects), in channel order.
     channels: Vec<Soa>,
     /// Predicted positions `x*`.
     star: Soa,
-    /// Velocities: far at `t₀`, near at `t₀`, far at `t₁`, near at `t₁`.
-    v: [Soa; 4],
-    /// This step's thermal displacement.
-    noise: Soa,
-    /// Body projections of this step.
+    /// Per effect with a velocity: the velocity at `t₀` and at `t₁` (empty for the others).
+    v1: Vec<Soa>,
+    v2: Vec<Soa>,
+    /// Per effect with an increment: this step's, and whether it has one.
+    inc: Vec<Soa>,
+    inc_on: Vec<bool>,
+    /// Per swimmer effect with a velocity: the sub-interval corrections of this step.
+    corr: Vec<Soa>,
+    /// This step's displacement (length), and one effect's constraint moves.
+    d: Soa,
     moved: Soa,
     /// Swimmer lab positions at the stage time (scratch).
     xs: Vec<Vector3<f64>>,
-    /// The predictor's increment `h v(x, t₀) + σ ξ` of this step.
+    /// The predictor's increment `h Σ v(x, t₀) + Σ increments` of this step.
     pred: Soa,
     /// Positions along the predictor at a run end inside the step (scratch).
     xt: Soa,
-    /// Sub-interval corrections of this step: far, near.
-    corr: [Soa; 2],
+    /// One swimmer's pairs at its run start (scratch), and what an effect hands on.
+    rel: Soa,
+    handed: Vec<u32>,
+    handed_radius: f64,
     /// The swimmers with a run end inside this step, and their current piece's start (time).
     seg: Vec<(usize, f64)>,
     /// The last output time.
     t_final: f64,
-    /// `D_T` when thermal noise is on and nonzero.
-    thermal: Option<f64>,
-    noise_rng: Stream,
     steps: u64,
-    increments: u64,
 }
 
-impl Stepper<'_> {
+impl<'a> Stepper<'a> {
+    fn new(plan: &'a Plan, r: u64) -> Stepper<'a> {
+        let nt = plan.tracers;
+        let specs = &plan.effects;
+        let parts: Vec<Part> = specs
+            .iter()
+            .enumerate()
+            .map(|(i, e)| {
+                let step = e.stepping(plan, i, r);
+                Part {
+                    motion: step.motion(),
+                    constrains: step.constrains(),
+                    swimmer: e.uses_swimmers(),
+                    hands_on: specs[i + 1..].iter().any(|e| e.resolves_within().is_some()),
+                    step,
+                }
+            })
+            .collect();
+        let per = |f: &dyn Fn(&Part) -> bool| -> Vec<Soa> {
+            parts
+                .iter()
+                .map(|p| if f(p) { soa(nt) } else { soa(0) })
+                .collect()
+        };
+        let velocity = |p: &Part| p.motion == Motion::Velocity;
+        Stepper {
+            plan,
+            cube: Cube::new(plan.side),
+            u: soa(nt),
+            channels: (0..plan.channels()).map(|_| soa(nt)).collect(),
+            star: soa(nt),
+            v1: per(&velocity),
+            v2: per(&velocity),
+            inc: per(&|p| p.motion == Motion::Increment),
+            inc_on: vec![false; parts.len()],
+            corr: per(&|p| velocity(p) && p.swimmer),
+            d: soa(nt),
+            moved: soa(nt),
+            xs: Vec::new(),
+            pred: soa(nt),
+            xt: soa(nt),
+            rel: soa(nt),
+            handed: Vec::new(),
+            handed_radius: 0.0,
+            seg: Vec::new(),
+            t_final: plan.t_final(),
+            steps: 0,
+            parts,
+        }
+    }
+
+    /// Swimmer `j` starts a run (its run start `pop.pos[j]`, direction and examined length in
+    /// `pop`) with the tracers at `pos`: every swimmer effect classifies its pairs for the run,
+    /// each handed what an earlier one excluded.
+    fn run_start(&mut self, j: usize, pop: &Population, pos: &Soa) {
+        let x = pop.pos[j];
+        let c = self.cube;
+        for a in 0..3 {
+            for (r, y) in self.rel[a].iter_mut().zip(&pos[a]) {
+                *r = c.near_sel(x[a] - y);
+            }
+        }
+        let rel = [&self.rel[0][..], &self.rel[1][..], &self.rel[2][..]];
+        let mut handed = false;
+        for p in self.parts.iter_mut().filter(|p| p.swimmer) {
+            let given = handed.then_some(Candidates {
+                radius: self.handed_radius,
+                tracers: &self.handed,
+            });
+            p.step.run_start(j, pop, rel, given);
+            if p.hands_on {
+                if let Some(c) = p.step.candidates() {
+                    self.handed.clear();
+                    self.handed.extend_from_slice(c.tracers);
+                    self.handed_radius = c.radius;
+                    handed = true;
+                }
+            }
+        }
+    }
+
     /// Swimmer positions at `t` (lab, wrapped): the run start plus `V (t − t_start) k`.
     fn swimmers_at(&mut self, pop: &Population, t: f64) {
         self.xs.clear();
@@ -272,13 +314,55 @@ impl Stepper<'_> {
     }
 
     /// Add `scale` times swimmer `j`'s field (its current run) at time `s`, at the tracers at
-    /// `xt`, to the corrections.
-    fn correct(&mut self, pop: &Population, pairs: &mut Pairs, j: usize, s: f64, scale: f64) {
-        let x = swimmer_at(pop, j, s, self.plan.speed, self.cube);
-        let [cf, cn] = &mut self.corr;
-        pairs.add_one(j, &x, &pop.k[j], &self.xt, scale, cf, cn);
+    /// `pos`, to the corrections.
+    fn correct(&mut self, pop: &Population, j: usize, s: f64, at: At, scale: f64) {
+        let x = match at {
+            At::Xt => swimmer_at(pop, j, s, self.plan.speed, self.cube),
+            At::Star => self.xs[j],
+        };
+        let pos = match at {
+            At::Xt => &self.xt,
+            At::Star => &self.star,
+        };
+        for (p, corr) in self.parts.iter_mut().zip(self.corr.iter_mut()) {
+            if p.swimmer && p.motion == Motion::Velocity {
+                p.step.velocity_of(j, &x, &pop.k[j], pos, scale, corr);
+            }
+        }
     }
 
+    /// Every effect's velocity at time `t` (the swimmers, when drawn, at `xs`): at the tracers
+    /// at `pos` into `v1`, or, with `pos = None`, at the predicted positions into `v2`.
+    fn velocities(&mut self, t: f64, pop: Option<&Population>, pos: Option<&Soa>) {
+        let stage = pop.map(|population| Stage {
+            population,
+            at: &self.xs,
+        });
+        let (pos, v) = match pos {
+            Some(p) => (p, &mut self.v1),
+            None => (&self.star, &mut self.v2),
+        };
+        for (p, v) in self.parts.iter_mut().zip(v.iter_mut()) {
+            if p.motion == Motion::Velocity {
+                for a in v.iter_mut() {
+                    a.fill(0.0);
+                }
+                p.step.velocity(t, stage.as_ref(), pos, v);
+            }
+        }
+    }
+}
+
+/// Where a correction is evaluated: at the positions along the predictor (`xt`, the swimmer
+/// at its position at the correction's time), or at the predicted positions (`star`, the
+/// swimmer at the end of the step, `xs`).
+#[derive(Clone, Copy)]
+enum At {
+    Xt,
+    Star,
+}
+
+impl Stepper<'_> {
     /// One Heun step from `t0` to `t1` (module docs), with the run ends strictly inside it
     /// (drawing from `rng`); returns how many there were.
     fn step(
@@ -286,7 +370,7 @@ impl Stepper<'_> {
         t0: f64,
         t1: f64,
         pos: &mut Soa,
-        sw: Option<&mut (Population, Pairs)>,
+        mut pop: Option<&mut Population>,
         rng: &mut Stream,
     ) -> u64 {
         let h = t1 - t0;
@@ -294,51 +378,79 @@ impl Stepper<'_> {
             return 0;
         }
         self.steps += 1;
-        let nt = pos[0].len();
-        let noise = self.thermal.is_some();
-        if let Some(d) = self.thermal {
-            let s = (2.0 * d * h).sqrt();
-            for i in 0..nt {
-                for a in 0..3 {
-                    self.noise[a][i] = s * self.noise_rng.sample::<f64, _>(StandardNormal);
-                }
+        for (e, p) in self.parts.iter_mut().enumerate() {
+            if p.motion == Motion::Increment {
+                self.inc_on[e] = p.step.increment(h, &mut self.inc[e]);
             }
-            self.increments += nt as u64;
         }
-        let Some((pop, pairs)) = sw else {
-            for a in 0..3 {
-                for i in 0..nt {
-                    let dth = self.noise[a][i];
-                    self.add(a, i, 0.0, 0.0, dth, pos);
-                }
-            }
+        let moving = self
+            .parts
+            .iter()
+            .any(|p| p.motion == Motion::Velocity && (!p.swimmer || pop.is_some()));
+        if !moving {
+            self.apply(pos, h, false);
             return 0;
-        };
-        for v in self.v.iter_mut() {
-            for a in v.iter_mut() {
-                a.fill(0.0);
-            }
         }
-        // Taken out of `self` for the step, so that `self` stays usable alongside them.
-        let mut v = std::mem::take(&mut self.v);
-        let [v1f, v1n, v2f, v2n] = &mut v;
+        if let Some(pop) = pop.as_deref() {
+            self.swimmers_at(pop, t0);
+        }
+        self.velocities(t0, pop.as_deref(), Some(pos));
+        self.predict(pos, h);
+        let events = match pop.as_deref_mut() {
+            Some(p) => self.run_ends_inside(t0, t1, pos, p, rng),
+            None => 0,
+        };
+        if let Some(pop) = pop.as_deref() {
+            self.swimmers_at(pop, t1);
+        }
+        self.velocities(t1, pop.as_deref(), None);
+        if let Some(pop) = pop.as_deref() {
+            self.last_pieces(t0, t1, pos, pop);
+        }
+        self.apply(pos, h, events > 0);
+        if let Some(pop) = pop.as_deref() {
+            self.constrain(pos, pop);
+        }
+        events
+    }
+
+    /// `pred = h Σ v(x, t₀) + Σ increments` and `x* = x + pred`, wrapped.
+    fn predict(&mut self, pos: &Soa, h: f64) {
+        let nt = pos[0].len();
         let c = self.cube;
-        self.swimmers_at(pop, t0);
-        pairs.velocities(pop, &self.xs, pos, v1f, v1n);
         for a in 0..3 {
             for i in 0..nt {
-                let mut d = h * (v1f[a][i] + v1n[a][i]);
-                if noise {
-                    d += self.noise[a][i];
+                let mut v: Option<f64> = None;
+                for (e, p) in self.parts.iter().enumerate() {
+                    if p.motion == Motion::Velocity {
+                        let x = self.v1[e][a][i];
+                        v = Some(v.map_or(x, |s| s + x));
+                    }
+                }
+                let mut d = h * v.unwrap_or(0.0);
+                for (e, p) in self.parts.iter().enumerate() {
+                    if p.motion == Motion::Increment && self.inc_on[e] {
+                        d += self.inc[e][a][i];
+                    }
                 }
                 self.pred[a][i] = d;
                 self.star[a][i] = c.wrap(pos[a][i] + d);
             }
         }
-        // Run ends inside the step: each swimmer's share is integrated by the trapezoid on
-        // each of its straight pieces, at the predictor's positions (module docs).
+    }
+
+    /// Run ends inside the step: each swimmer's share is integrated by the trapezoid on each
+    /// of its straight pieces, at the predictor's positions (module docs). Returns how many.
+    fn run_ends_inside(
+        &mut self,
+        t0: f64,
+        t1: f64,
+        pos: &Soa,
+        pop: &mut Population,
+        rng: &mut Stream,
+    ) -> u64 {
+        let h = t1 - t0;
         self.seg.clear();
-        let t_final = self.t_final;
         let mut events = 0;
         while pop.next_time() < t1 {
             let Some(ev) = pop.pop_until(t1) else { break };
@@ -356,90 +468,117 @@ impl Stepper<'_> {
             if start.is_none() {
                 // The start term is in the stage at t0 with weight h/2, not (τ − t0)/2.
                 self.interpolate(pos, 0.0);
-                self.correct(pop, pairs, j, t0, 0.5 * (tau - t0) - 0.5 * h);
+                self.correct(pop, j, t0, At::Xt, 0.5 * (tau - t0) - 0.5 * h);
             } else {
                 self.interpolate(pos, (s_prev - t0) / h);
-                self.correct(pop, pairs, j, s_prev, 0.5 * (tau - s_prev));
+                self.correct(pop, j, s_prev, At::Xt, 0.5 * (tau - s_prev));
             }
             self.interpolate(pos, (tau - t0) / h);
-            self.correct(pop, pairs, j, tau, 0.5 * (tau - s_prev));
-            pop.advance_position(j, c);
-            pop.start_next_run(j, ev.time, t_final, self.plan, rng);
-            pairs.classify(j, pop, &self.xt);
+            self.correct(pop, j, tau, At::Xt, 0.5 * (tau - s_prev));
+            pop.advance_position(j, self.cube);
+            pop.start_next_run(j, ev.time, self.t_final, self.plan, rng);
+            let xt = std::mem::take(&mut self.xt);
+            self.run_start(j, pop, &xt);
+            self.xt = xt;
             match start {
                 Some(m) => self.seg[m].1 = tau,
                 None => self.seg.push((j, tau)),
             }
         }
-        self.swimmers_at(pop, t1);
-        pairs.velocities(pop, &self.xs, &self.star, v2f, v2n);
+        events
+    }
+
+    /// The last piece of every run that ended inside the step: its end term is in the stage
+    /// at `t1` with weight `h/2`, not `(t1 − s)/2`, and its start term at `s` is new.
+    fn last_pieces(&mut self, t0: f64, t1: f64, pos: &Soa, pop: &Population) {
+        let h = t1 - t0;
         let seg = std::mem::take(&mut self.seg);
         for &(j, s_prev) in &seg {
-            // The last piece: its end term is in the stage at t1 with weight h/2, not
-            // (t1 − s)/2, and its start term at s is new.
-            let x = self.xs[j];
-            let [cf, cn] = &mut self.corr;
-            pairs.add_one(
-                j,
-                &x,
-                &pop.k[j],
-                &self.star,
-                0.5 * (t1 - s_prev) - 0.5 * h,
-                cf,
-                cn,
-            );
+            self.correct(pop, j, t1, At::Star, 0.5 * (t1 - s_prev) - 0.5 * h);
             self.interpolate(pos, (s_prev - t0) / h);
-            self.correct(pop, pairs, j, s_prev, 0.5 * (t1 - s_prev));
+            self.correct(pop, j, s_prev, At::Xt, 0.5 * (t1 - s_prev));
         }
         self.seg = seg;
+    }
+
+    /// The step's displacement: each effect's share (`h/2 (v(x, t₀) + v(x*, t₁))`, with the
+    /// corrections when a run ended inside, or its increment) to its channel, their sum in
+    /// channel order to the total and the positions.
+    fn apply(&mut self, pos: &mut Soa, h: f64, corrected: bool) {
         let half = 0.5 * h;
-        let corrected = events > 0;
+        let nt = pos[0].len();
+        let mut first = true;
+        for (e, p) in self.parts.iter().enumerate() {
+            let active = match p.motion {
+                Motion::Velocity => !self.v1[e][0].is_empty(),
+                Motion::Increment => self.inc_on[e],
+            };
+            if !active {
+                continue;
+            }
+            for a in 0..3 {
+                for i in 0..nt {
+                    let part = match p.motion {
+                        Motion::Velocity => {
+                            let mut d = half * (self.v1[e][a][i] + self.v2[e][a][i]);
+                            if corrected && p.swimmer {
+                                d += self.corr[e][a][i];
+                            }
+                            d
+                        }
+                        Motion::Increment => self.inc[e][a][i],
+                    };
+                    if first {
+                        self.d[a][i] = part;
+                    } else {
+                        self.d[a][i] += part;
+                    }
+                    if let Some(ch) = self.channels.get_mut(e) {
+                        ch[a][i] += part;
+                    }
+                }
+            }
+            first = false;
+        }
+        if first {
+            return;
+        }
+        let c = self.cube;
         for a in 0..3 {
             for i in 0..nt {
-                let mut df = half * (v1f[a][i] + v2f[a][i]);
-                let mut dn = half * (v1n[a][i] + v2n[a][i]);
-                if corrected {
-                    df += self.corr[0][a][i];
-                    dn += self.corr[1][a][i];
-                }
-                let dth = if noise { self.noise[a][i] } else { 0.0 };
-                self.add(a, i, df, dn, dth, pos);
+                let d = self.d[a][i];
+                self.u[a][i] += d;
+                pos[a][i] = c.wrap(pos[a][i] + d);
             }
         }
-        self.v = v;
-        for a in self.moved.iter_mut() {
-            a.fill(0.0);
-        }
-        pairs.project_bodies(pop, &self.xs, pos, &mut self.moved);
-        if self.plan.effects.near_field.is_some() {
+    }
+
+    /// After the step, the swimmers at `xs`: the effects with bodies move the tracers left
+    /// inside one; the moves are theirs.
+    fn constrain(&mut self, pos: &mut Soa, pop: &Population) {
+        let nt = pos[0].len();
+        for (e, p) in self.parts.iter_mut().enumerate() {
+            if !p.constrains {
+                continue;
+            }
+            for a in self.moved.iter_mut() {
+                a.fill(0.0);
+            }
+            let stage = Stage {
+                population: pop,
+                at: &self.xs,
+            };
+            p.step.constrain(&stage, pos, &mut self.moved);
             for a in 0..3 {
                 for i in 0..nt {
                     let d = self.moved[a][i];
                     if d != 0.0 {
                         self.u[a][i] += d;
-                        if let Some(cn) = self.ch.near {
-                            self.channels[cn][a][i] += d;
+                        if let Some(ch) = self.channels.get_mut(e) {
+                            ch[a][i] += d;
                         }
                     }
                 }
-            }
-        }
-        events
-    }
-
-    /// Tracer `i` moves along axis `a` by its far, near and thermal parts (length).
-    #[inline(always)]
-    fn add(&mut self, a: usize, i: usize, df: f64, dn: f64, dth: f64, pos: &mut Soa) {
-        let d = df + dn + dth;
-        self.u[a][i] += d;
-        pos[a][i] = self.cube.wrap(pos[a][i] + d);
-        for (cix, part) in [
-            (self.ch.far, df),
-            (self.ch.near, dn),
-            (self.ch.thermal, dth),
-        ] {
-            if let Some(cix) = cix {
-                self.channels[cix][a][i] += part;
             }
         }
     }

@@ -4,7 +4,7 @@
 //! # The model
 //! Run `ρ` of swimmer `j` displaces tracer `i` by `(κ/V)·run_effect(p_ij, k, s).delta`, where
 //! `p_ij` is the swimmer's position relative to the tracer **at the start of the run** (the
-//! loop's [`crate::engine::Pairs`]) and the tracer is held there for the whole run. The
+//! loop's [`crate::world::Pairs`]) and the tracer is held there for the whole run. The
 //! displacement (one kernel call or one fold, which also decides the exclusion) is computed
 //! from `p_ij` and applied when the run ends. Displacements of different runs add. This is
 //! exactly the integrand of the fast estimator (a uniform start relative to a fixed tracer,
@@ -32,27 +32,137 @@
 //! so later segments of the run are unaffected, and MSD(t) is exact within the model at every
 //! output time.
 //!
+//! # Hand-off
+//! The pairs a run excludes are handed on ([`HandOff`]): an effect that resolves the radius
+//! `ε` (the near field, whose radius the scene makes the exclusion) takes them, and adds the
+//! closed form for their pieces that pass farther than `ε`.
+//!
 //! # The pass
 //! [`pass`] holds the vectorized pass over the tracers at one event, [`pieces`] the folds of
-//! the runs that leave the cube; [`KernelPass`] exposes it for benches and tests.
+//! the runs that leave the cube; [`KernelPass`] exposes it for benches and tests. [`step`] is
+//! the far field under time stepping.
 
-mod pass;
+pub(super) mod pass;
 mod pieces;
+pub mod step;
 #[cfg(test)]
 mod tests;
 
+use std::sync::Arc;
+
 pub use pass::KernelPass;
-pub use pass::Proximity;
+pub use step::{stresslet_stage, FarFieldStep};
 
 use pass::{run_effects, Scratch};
 
-use super::{Displacement, Effect, Report, World};
 use crate::domain::{Cube, Domain};
-use crate::engine::{Plan, Population};
+use crate::scene::{MsdMethod, Scene};
 use crate::simd::{dispatch, Isa, Kernel, SimdPath};
+use crate::swimmer::RunLaw;
+use crate::work::{extra_pieces, MsdShape, WorkEstimate};
+use crate::world::{
+    Candidates, Displacement, Effect, EffectKind, EffectSpec, HandOff, Pairs, Plan, Population,
+    Report, StepEffect, World,
+};
 
 /// Counter names, as written in `summary.csv`.
 pub const COUNTERS: [&str; 3] = ["pair_evaluations", "excluded_passes", "splits"];
+
+/// The kind: `effects.far_field` in the scene.
+#[derive(Debug, Clone, Copy)]
+pub struct FarFieldKind;
+
+impl EffectKind for FarFieldKind {
+    fn name(&self) -> &'static str {
+        "far_field"
+    }
+
+    fn counters(&self) -> &'static [&'static str] {
+        &COUNTERS
+    }
+
+    fn configure(&self, scene: &Scene) -> Option<Arc<dyn EffectSpec>> {
+        let cfg = scene.effects.far_field?;
+        Some(Arc::new(FarFieldSpec {
+            cfg,
+            kappa_over_v: scene.swimmer.kappa_over_v(),
+        }))
+    }
+}
+
+/// The far field with its settings.
+#[derive(Debug, Clone, Copy)]
+pub struct FarFieldSpec {
+    /// The exclusion radius `ε`.
+    pub cfg: crate::scene::FarField,
+    /// `κ/V` (length²).
+    pub kappa_over_v: f64,
+}
+
+impl EffectSpec for FarFieldSpec {
+    fn name(&self) -> &'static str {
+        "far_field"
+    }
+
+    fn uses_swimmers(&self) -> bool {
+        true
+    }
+
+    fn hand_off(&self) -> Option<HandOff> {
+        (self.cfg.exclusion > 0.0).then_some(HandOff {
+            radius: self.cfg.exclusion,
+            far_scale: self.kappa_over_v,
+        })
+    }
+
+    /// Event loop: every run end evaluates its run on every tracer (`events × T`), every
+    /// output time every run in progress (`R·N·T·K`), with their folded pieces. Time
+    /// stepping: `R·(2·steps·N + 4·events)·T` stresslet lanes (two stages a step, four
+    /// single-swimmer passes per run end inside a step) and a classification of every pair at
+    /// each run start.
+    fn work(&self, shape: &MsdShape) -> WorkEstimate {
+        let (r, n, t) = (shape.realizations, shape.swimmers, shape.tracers);
+        let mut w = WorkEstimate::default();
+        if let MsdMethod::Timestep { .. } = shape.method {
+            if t > 0.0 {
+                w.step_lanes = 2.0 * shape.steps * n * t + 4.0 * shape.events * t;
+            }
+            w.pair_evaluations = (shape.events + r * n) * t;
+            return w;
+        }
+        if !shape.with_swimmers() {
+            return w;
+        }
+        let (k, domain, speed) = (shape.output_times(), &shape.domain, shape.speed);
+        let (at_ends, split_extra) = match shape.run_law {
+            // One run from t = 0: at output time t_m it is V t_m long.
+            RunLaw::Infinite => {
+                let extra: f64 = shape
+                    .times
+                    .iter()
+                    .map(|&tm| extra_pieces(domain, speed * tm))
+                    .sum();
+                (0.0, r * n * t * extra)
+            }
+            // The run in progress at an output time is half a run long on average.
+            law => (
+                shape.events * t,
+                r * n * t * k * extra_pieces(domain, 0.5 * law.mean()),
+            ),
+        };
+        w.pair_evaluations = at_ends + r * n * t * k;
+        w.folded_pieces = at_ends * extra_pieces(domain, shape.run_law.mean()) + split_extra;
+        w
+    }
+
+    fn events(&self, plan: &Plan, _index: usize, _r: u64) -> Box<dyn Effect> {
+        Box::new(FarField::new(self.cfg, plan))
+    }
+
+    fn stepping(&self, plan: &Plan, index: usize, _r: u64) -> Box<dyn StepEffect> {
+        Box::new(FarFieldStep::new(self.cfg, plan, index))
+    }
+}
 
 /// The far-field effect of one realization.
 pub struct FarField {
@@ -76,8 +186,8 @@ pub struct FarField {
     excluded_passes: u64,
     /// Runs in progress evaluated at output times.
     splits: u64,
-    /// The near field is on: the exclusions (the pairs within `R_near`) are its candidates.
-    hand_off: bool,
+    /// `ε` (length).
+    exclusion: f64,
 }
 
 impl FarField {
@@ -94,7 +204,7 @@ impl FarField {
             pair_evaluations: 0,
             excluded_passes: 0,
             splits: 0,
-            hand_off: plan.effects.near_field.is_some(),
+            exclusion: cfg.exclusion,
         }
     }
 
@@ -108,7 +218,7 @@ impl FarField {
         last: bool,
         plan: &Plan,
         pop: &Population,
-        pairs: &crate::engine::Pairs,
+        pairs: &Pairs,
         out: Report,
     ) {
         let nt = self.mask.len();
@@ -189,14 +299,6 @@ fn add_scaled(v: [&mut [f64]; 3], d: [&[f64]; 3], kv: f64, mask: Option<&[f64]>)
 }
 
 impl Effect for FarField {
-    fn name(&self) -> &'static str {
-        "far_field"
-    }
-
-    fn uses_swimmers(&self) -> bool {
-        true
-    }
-
     fn run_end(&mut self, j: usize, _time: f64, world: &World) -> Displacement<'_> {
         let (Some(pop), Some(pairs)) = (world.population, world.pairs) else {
             return Displacement::None;
@@ -246,7 +348,7 @@ impl Effect for FarField {
             last: bool,
             plan: &'a Plan,
             pop: &'a Population,
-            pairs: &'a crate::engine::Pairs,
+            pairs: &'a Pairs,
             out: Report<'a>,
         }
         impl Kernel for Op<'_> {
@@ -272,8 +374,11 @@ impl Effect for FarField {
         );
     }
 
-    fn candidates(&self) -> Option<&[u32]> {
-        self.hand_off.then_some(&self.sc.excluded[..])
+    fn candidates(&self) -> Option<Candidates<'_>> {
+        Some(Candidates {
+            radius: self.exclusion,
+            tracers: &self.sc.excluded,
+        })
     }
 
     fn counters(&self) -> Vec<(&'static str, u64)> {

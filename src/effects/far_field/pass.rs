@@ -35,7 +35,7 @@ use crate::simd::{dispatch, Isa, Kernel, Real, SimdPath};
 
 /// Structure-of-arrays scratch for the passes over the tracers, sized once (no allocation per
 /// event once the piece buffers have grown).
-pub(super) struct Scratch {
+pub(in crate::effects) struct Scratch {
     /// The batch kernel's straight closed forms (units of `κ/V`); after [`run_effects`], each
     /// tracer's whole displacement by the run (units of `κ/V`, zero when excluded).
     pub(super) dx: Vec<f64>,
@@ -61,11 +61,11 @@ pub(super) struct Scratch {
     /// lane `f`).
     pieces: Pieces,
     /// [`run_effects`]' result: the tracers the run is excluded from, ascending.
-    pub(super) excluded: Vec<u32>,
+    pub(in crate::effects) excluded: Vec<u32>,
 }
 
 /// One swimmer's pairs `p_ij` (length), structure of arrays `[x, y, z]`, `T` each.
-pub(super) type Rel<'a> = [&'a [f64]; 3];
+pub(in crate::effects) type Rel<'a> = [&'a [f64]; 3];
 
 /// The first `nt` pairs of `rel` (the pass's tracers), so that the loops over them index
 /// slices of one known length and need no bounds checks.
@@ -144,7 +144,7 @@ impl<T: Real> ClassifyRun<T> {
 }
 
 impl Scratch {
-    pub(super) fn new(nt: usize) -> Scratch {
+    pub(in crate::effects) fn new(nt: usize) -> Scratch {
         Scratch {
             dx: vec![0.0; nt],
             dy: vec![0.0; nt],
@@ -447,7 +447,7 @@ impl Scratch {
 /// [`run_effects`] on the vector path `path`, as one dispatched pass.
 #[allow(clippy::too_many_arguments)]
 #[inline(always)]
-pub(super) fn run_effects_on<const DISPLACE: bool>(
+pub(in crate::effects) fn run_effects_on<const DISPLACE: bool>(
     path: SimdPath,
     domain: &Domain,
     geo: Cube,
@@ -566,45 +566,6 @@ impl KernelPass {
 
     /// The tracers the last [`KernelPass::apply`]'s run is excluded from, ascending.
     pub fn excluded(&self) -> &[u32] {
-        &self.sc.excluded
-    }
-}
-
-/// The classification of the far field's pass as a proximity search: the tracers whose folded
-/// run path passes within a radius, decided exactly as the far field's exclusions are (the same
-/// function, without evaluating a kernel). The near field uses it when the far field is off, and
-/// for the runs in progress at output times.
-pub struct Proximity {
-    domain: Domain,
-    geo: Cube,
-    sc: Scratch,
-    path: SimdPath,
-}
-
-impl Proximity {
-    /// A search over `tracers` tracers in `domain` (periodic or antipodal).
-    pub fn new(domain: Domain, side: f64, tracers: usize, path: SimdPath) -> Proximity {
-        Proximity {
-            domain,
-            geo: Cube::new(side),
-            sc: Scratch::new(tracers),
-            path,
-        }
-    }
-
-    /// The tracers (ascending) whose folded path of the run `(k, s)` from the pairs `rel`
-    /// passes within `√r2` of them.
-    pub fn within(&mut self, rel: Rel, k: &Vector3<f64>, s: f64, r2: f64) -> &[u32] {
-        run_effects_on::<false>(
-            self.path,
-            &self.domain,
-            self.geo,
-            rel,
-            &mut self.sc,
-            k,
-            s,
-            r2,
-        );
         &self.sc.excluded
     }
 }

@@ -9,14 +9,15 @@
 //!
 //! # How a near pair moves
 //! The run is folded into its pieces, relative to the tracer held at its run-start position
-//! (the pairs of [`crate::engine::Pairs`]). The pieces are taken in order, each from the
+//! (the pairs of [`crate::world::Pairs`]). The pieces are taken in order, each from the
 //! tracer's current position (its start minus what the earlier pieces moved the tracer):
 //! - a piece that passes within `R_near` is integrated in the full two-mode squirmer field with
 //!   the tracer moving ([`moving_tracer_displacement`]): the body, the higher modes,
 //!   entrainment, trapping in the closed streamlines (`|β| > 3/4`);
 //! - the other pieces of a long run that wraps (periodic, or the chords of the antipodal
-//!   convention) take the far field's closed form `(κ/V)[A_k]` when the far field is on, and
-//!   nothing when it is off.
+//!   convention) take the far field's closed form `(κ/V)[A_k]` when an effect hands the pairs
+//!   within `R_near` on with it ([`crate::world::HandOff`]: the far field), and nothing
+//!   otherwise.
 //!
 //! # The seam
 //! At the seam, a pair just outside `R_near` takes the stresslet of a fixed tracer, a pair just
@@ -27,9 +28,14 @@
 //!
 //! # Finding the near pairs
 //! With the far field on, its classification already visits every pair and knows each closest
-//! approach: its exclusions are the candidates, at no cost. Without it, a vectorized proximity
-//! pass over the tracers (the far field's classification, [`Proximity`]) finds them. The runs in
-//! progress at output times are found the same way.
+//! approach: the exclusions it hands on are the near pairs, at no cost. Otherwise a vectorized
+//! proximity pass over the tracers (the far field's classification, [`Proximity`]) finds them,
+//! or, when no other effect moves tracers in a periodic box with many tracers, a k-d tree
+//! ([`TracerTree`]). The runs in progress at output times are found by the pass.
+//!
+//! # Time stepping
+//! [`step`]: the full squirmer field on the pairs within `R_near` of each run, and the bodies
+//! kept out of the tracers.
 //!
 //! # Bodies
 //! Tracers start uniform in the box, so a tracer can start inside a swimmer's body, and other
@@ -38,16 +44,26 @@
 //! surface and counts a `body_contacts`; the move is part of the displacement. During a run the
 //! integrator never lets the tracer enter the body.
 
+pub mod step;
+
+use std::sync::Arc;
+
 use nalgebra::Vector3;
 
-use super::far_field::Proximity;
-use super::proximity::TracerTree;
-use super::{Displacement, Effect, Report, World};
+use super::proximity::{Proximity, TracerTree};
 use crate::domain::{segment_min_dist_sq, Domain, Piece};
-use crate::engine::{Pairs, Plan, Population};
 use crate::kernel::far_field::run_displacement;
 use crate::kernel::near_field::{moving_tracer_displacement, off_surface};
 use crate::kernel::squirmer::Squirmer;
+use crate::scene::{MsdMethod, Scene};
+use crate::swimmer::RunLaw;
+use crate::work::{MsdShape, WorkEstimate};
+use crate::world::{
+    Displacement, Effect, EffectKind, EffectSpec, Pairs, Plan, Population, Report, StepEffect,
+    Tracers, World,
+};
+
+pub use step::NearFieldStep;
 
 /// Counter names, as written in `summary.csv`.
 pub const COUNTERS: [&str; 4] = [
@@ -60,8 +76,113 @@ pub const COUNTERS: [&str; 4] = [
 ];
 
 /// Tracers from which the k-d tree search replaces the pass over all pairs (when it is
-/// valid: periodic box, far field and thermal noise off).
+/// valid: periodic box, no other effect moving tracers).
 pub const TREE_MIN_TRACERS: usize = 512;
+
+/// The kind: `effects.near_field` in the scene.
+#[derive(Debug, Clone, Copy)]
+pub struct NearFieldKind;
+
+impl EffectKind for NearFieldKind {
+    fn name(&self) -> &'static str {
+        "near_field"
+    }
+
+    fn counters(&self) -> &'static [&'static str] {
+        &COUNTERS
+    }
+
+    fn configure(&self, scene: &Scene) -> Option<Arc<dyn EffectSpec>> {
+        let cfg = scene.effects.near_field?;
+        Some(Arc::new(NearFieldSpec { cfg }))
+    }
+}
+
+/// The near field with its settings.
+#[derive(Debug, Clone, Copy)]
+pub struct NearFieldSpec {
+    /// `R_near` and the integrator's tolerance.
+    pub cfg: crate::scene::NearField,
+}
+
+impl EffectSpec for NearFieldSpec {
+    fn name(&self) -> &'static str {
+        "near_field"
+    }
+
+    fn uses_swimmers(&self) -> bool {
+        true
+    }
+
+    fn has_bodies(&self) -> bool {
+        true
+    }
+
+    fn resolves_within(&self) -> Option<f64> {
+        Some(self.cfg.radius)
+    }
+
+    /// A pair is near for a run of length `s` with probability `(π R² s + 4π R³/3)/L³` (the
+    /// volume within `R_near` of the path, at most the box). Event loop: every near pair of a
+    /// run end and of a run in progress at an output time (half a run on average) is
+    /// integrated ([`NEAR_PAIR_UNITS`](crate::work::NEAR_PAIR_UNITS)); without a hand-off at
+    /// `R_near` the pairs are found by a pass over the tracers, counted as the far field's
+    /// pair evaluations (an upper bound: the tree search is cheaper). Time stepping: two
+    /// squirmer evaluations per near pair and step, [`step::SQUIRMER_LANES`] lanes each, and
+    /// the classification at each run start without a hand-off.
+    fn work(&self, shape: &MsdShape) -> WorkEstimate {
+        let mut w = WorkEstimate::default();
+        if !shape.with_swimmers() {
+            return w;
+        }
+        let (r, n, t, k) = (
+            shape.realizations,
+            shape.swimmers,
+            shape.tracers,
+            shape.output_times(),
+        );
+        let radius = self.cfg.radius;
+        let volume = shape.side.powi(3);
+        let near = |s: f64| {
+            let v = std::f64::consts::PI * radius * radius * s
+                + 4.0 / 3.0 * std::f64::consts::PI * radius.powi(3);
+            (v / volume).min(1.0)
+        };
+        let run = match shape.run_law {
+            RunLaw::Infinite => shape.speed * shape.t_last(),
+            law => law.mean().min(shape.speed * shape.t_last()),
+        };
+        let handed = shape.hand_offs.contains(&radius);
+        match shape.method {
+            MsdMethod::Events => {
+                w.near_pairs = t * (shape.events * near(run) + r * n * k * near(0.5 * run));
+                if !handed {
+                    let at_ends = match shape.run_law {
+                        RunLaw::Infinite => 0.0,
+                        _ => shape.events * t,
+                    };
+                    w.pair_evaluations = at_ends + r * n * t * k;
+                }
+            }
+            MsdMethod::Timestep { .. } => {
+                let evaluations = 2.0 * shape.steps * n * t * near(run);
+                w.step_lanes = evaluations * step::SQUIRMER_LANES;
+                if !handed {
+                    w.pair_evaluations = (shape.events + r * n) * t;
+                }
+            }
+        }
+        w
+    }
+
+    fn events(&self, plan: &Plan, index: usize, _r: u64) -> Box<dyn Effect> {
+        Box::new(NearField::new(self.cfg, plan, index))
+    }
+
+    fn stepping(&self, plan: &Plan, _index: usize, _r: u64) -> Box<dyn StepEffect> {
+        Box::new(NearFieldStep::new(self.cfg, plan))
+    }
+}
 
 /// Whether the tree search pays for `tracers` tracers: from [`TREE_MIN_TRACERS`] on, unless the
 /// environment variable `STIR_NEAR_SEARCH` says `tree` or `pass` (for tests and benches; both
@@ -77,10 +198,12 @@ fn search_by_tree(tracers: usize) -> bool {
 /// The near-field effect of one realization.
 pub struct NearField {
     sq: Squirmer,
-    /// `R_near²` (length²).
+    /// `R_near` (length) and `R_near²` (length²).
+    radius: f64,
     r2: f64,
     tol: f64,
-    /// `κ/V` when the far field is on (the non-near pieces of a near pair), else `None`.
+    /// `κ/V` when an effect hands the near pairs on with the far field's closed form for
+    /// their other pieces (see the module docs), else `None`.
     far_kv: Option<f64>,
     domain: Domain,
     speed: f64,
@@ -106,13 +229,14 @@ pub struct NearField {
 }
 
 impl NearField {
-    /// The near field of `plan` with settings `cfg`.
-    pub fn new(cfg: crate::scene::NearField, plan: &Plan) -> NearField {
+    /// The near field of `plan` with settings `cfg`, where it is effect `index`.
+    pub fn new(cfg: crate::scene::NearField, plan: &Plan, index: usize) -> NearField {
         NearField {
             sq: Squirmer::new(&plan.swimmer),
+            radius: cfg.radius,
             r2: cfg.radius * cfg.radius,
             tol: cfg.tolerance,
-            far_kv: plan.effects.far_field.map(|_| plan.kappa_over_v),
+            far_kv: plan.hand_off_at(cfg.radius).map(|h| h.far_scale),
             domain: plan.domain,
             speed: plan.speed,
             prox: Proximity::new(plan.domain, plan.side, plan.tracers, plan.simd),
@@ -120,8 +244,7 @@ impl NearField {
             // The tree needs one lab frame (periodic) and tracers that only this effect moves;
             // it pays from `TREE_MIN_TRACERS` on (`benches/near_field.rs`, proximity group).
             use_tree: plan.periodic()
-                && plan.effects.far_field.is_none()
-                && plan.effects.thermal.is_none()
+                && !plan.others_move_tracers(index)
                 && search_by_tree(plan.tracers),
             m_total: 0.0,
             m_build: 0.0,
@@ -184,14 +307,7 @@ impl NearField {
 impl NearField {
     /// [`NearField::run_pairs`] through the k-d tree: candidates from the tree, decided exactly
     /// from their pairs.
-    fn tree_pairs(
-        &mut self,
-        tr: &crate::engine::Tracers,
-        pop: &Population,
-        pairs: &Pairs,
-        j: usize,
-        s: f64,
-    ) {
+    fn tree_pairs(&mut self, tr: &Tracers, pop: &Population, pairs: &Pairs, j: usize, s: f64) {
         let r = self.r2.sqrt();
         if self.tree.is_none() {
             let side = 2.0 * self.domain.half();
@@ -226,23 +342,15 @@ impl NearField {
 }
 
 impl Effect for NearField {
-    fn name(&self) -> &'static str {
-        "near_field"
-    }
-
-    fn uses_swimmers(&self) -> bool {
-        true
-    }
-
     fn run_end(&mut self, j: usize, _time: f64, world: &World) -> Displacement<'_> {
         let (Some(pop), Some(pairs)) = (world.population, world.pairs) else {
             return Displacement::None;
         };
         let (k, s) = (pop.k[j], pop.len[j]);
         match world.candidates {
-            Some(c) => {
+            Some(c) if c.radius == self.radius => {
                 self.idx.clear();
-                self.idx.extend_from_slice(c);
+                self.idx.extend_from_slice(c.tracers);
                 self.d.clear();
                 let rel = pairs.of(j);
                 for m in 0..self.idx.len() {
@@ -252,8 +360,8 @@ impl Effect for NearField {
                     self.d.push(d);
                 }
             }
-            None if self.use_tree => self.tree_pairs(world.tracers, pop, pairs, j, s),
-            None => self.run_pairs(pop, pairs, j, s, s),
+            _ if self.use_tree => self.tree_pairs(world.tracers, pop, pairs, j, s),
+            _ => self.run_pairs(pop, pairs, j, s, s),
         }
         self.near_pairs += self.idx.len() as u64;
         if self.use_tree {

@@ -27,9 +27,9 @@
 
 use nalgebra::Vector3;
 
+use super::effect::Displacement;
 use super::population::Population;
 use crate::domain::{Cube, Domain};
-use crate::effects::Displacement;
 use crate::simd::{dispatch, Isa, Kernel, SimdPath};
 
 /// The tracers of one realization.

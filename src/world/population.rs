@@ -12,6 +12,7 @@
 
 use nalgebra::Vector3;
 
+use super::place::draw_point;
 use super::queue::{Event, EventQueue};
 use super::Plan;
 use crate::domain::Cube;
@@ -33,16 +34,6 @@ pub struct Population {
     /// otherwise (the antipodal convention has no common lab frame).
     pub pos: Vec<Vector3<f64>>,
     queue: EventQueue,
-}
-
-/// A point uniform in the cube `[−L/2, L/2]³` (three draws, x then y then z).
-pub(crate) fn draw_point(rng: &mut Stream, side: f64) -> Vector3<f64> {
-    use rand::RngExt;
-    Vector3::new(
-        (rng.random::<f64>() - 0.5) * side,
-        (rng.random::<f64>() - 0.5) * side,
-        (rng.random::<f64>() - 0.5) * side,
-    )
 }
 
 impl Population {
