@@ -1,13 +1,20 @@
 //! Golden scenes: small scenes under `tests/golden/scenes/` whose outputs were recorded in
-//! `tests/golden/expected/<scene>/` (wall times and the vector path's name removed). Every output cell must come back bit
-//! for bit, on the vector path this CPU picks and on the portable one, so that refactors and
-//! the run-time choice of SIMD code cannot change a result unnoticed.
+//! `tests/golden/expected/<scene>/` (wall times and the vector path's name removed). Every
+//! output cell must come back bit for bit, on the vector path this CPU picks and on the
+//! portable one, so that refactors and the run-time choice of SIMD code cannot change a result
+//! unnoticed.
 //!
-//! The expected files of the far-field scenes were written by the build of 2026-12-14 (before
-//! the engine became a loop of effects); `thermal_periodic` by the first build with the
-//! thermal clock. A column of the expected file that the binary no longer writes must be a
-//! counter that is 0 there. To record a new scene (never to silence a difference), run the
-//! binary on it and strip the `wall_s` and `simd` columns.
+//! The scenes cover the fast estimator (`drr.csv`, `scan.csv`), the event engine with the far
+//! field in both boxes, thermal noise, the near field (handed the far field's exclusions, on its
+//! own in an antipodal box, and with the k-d tree search), time stepping (the far field alone,
+//! and with the near field and thermal noise) and the displacement histograms (`pdf.csv`,
+//! `exceedance.csv`, `tails.csv`). The expected files of the far-field scenes were written
+//! before the engine became a loop of effects, `thermal_periodic` by the first build with the
+//! thermal clock, and the near-field, time-stepping and histogram scenes by the build before
+//! the engine's world, effects and observers were split into their own modules. A column of
+//! the expected file that the binary no longer writes must be a counter that is 0 there. To
+//! record a new scene (never to silence a difference), run the binary on it and strip the
+//! `wall_s` and `simd` columns.
 
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -67,7 +74,7 @@ fn golden_scenes_give_the_recorded_outputs_on_every_vector_path() {
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
     scenes.sort();
-    assert!(scenes.len() >= 6, "golden scenes: {scenes:?}");
+    assert!(scenes.len() >= 13, "golden scenes: {scenes:?}");
     let out = tempfile::tempdir().unwrap();
     let mut failures = Vec::new();
     let mut compared = 0;
@@ -97,7 +104,15 @@ fn golden_scenes_give_the_recorded_outputs_on_every_vector_path() {
                 "{name} ({path}): {}",
                 String::from_utf8_lossy(&st.stderr)
             );
-            for file in ["msd.csv", "drr.csv", "scan.csv", "summary.csv"] {
+            for file in [
+                "msd.csv",
+                "drr.csv",
+                "scan.csv",
+                "summary.csv",
+                "pdf.csv",
+                "exceedance.csv",
+                "tails.csv",
+            ] {
                 let e = expected.join(file);
                 if !e.exists() {
                     continue;
@@ -115,6 +130,6 @@ fn golden_scenes_give_the_recorded_outputs_on_every_vector_path() {
             }
         }
     }
-    assert!(compared >= 24, "only {compared} files compared");
+    assert!(compared >= 60, "only {compared} files compared");
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }

@@ -1,11 +1,12 @@
 //! Limits and failures through the real binary: each case runs `stir` in a temporary folder and
-//! checks the exit code, the message, the time it took and what is left in the folder
-//! afterwards (nothing for refused work; no lock, staging or temporary file after a run).
+//! checks the exit code, the message, what is left in the folder afterwards (nothing for
+//! refused work; no lock, staging or temporary file after a run), and the work a run did (its
+//! counters) or, for a refusal, that it came at once.
 //!
-//! The cases are the rows of the hardening issue: thread counts, output names, work and
-//! memory beyond the limits, locked and stale output folders, interrupted runs, unusable
-//! `--out` paths, derived quantities out of the floating-point range, flag names, huge or
-//! special scene files, extreme times in outputs, and the progress report.
+//! The cases: thread counts, output names, work and memory beyond the limits, locked and stale
+//! output folders, interrupted runs, unusable `--out` paths, derived quantities out of the
+//! floating-point range, flag names, huge or special scene files, extreme times in outputs,
+//! and the progress report.
 
 use std::collections::BTreeSet;
 use std::io::{BufRead, BufReader};
@@ -108,6 +109,32 @@ fn msd_set() -> BTreeSet<String> {
         "scene.toml",
         "summary.csv",
     ])
+}
+
+/// The work counters in `dir/summary.csv` are exactly those of one complete run of
+/// `tests/golden/scenes/straight_antipodal.toml` (2 realizations of 30 straight swimmers and 20
+/// tracers, 8 output times): no run end, every run in progress split at every output time, and
+/// every pair not excluded evaluated there.
+fn assert_small_scene_work(dir: &Path, what: &str) {
+    let text = std::fs::read_to_string(dir.join("summary.csv")).unwrap();
+    let mut lines = text.lines();
+    let (head, row) = (lines.next().unwrap(), lines.next().unwrap());
+    let cell = |name: &str| -> String {
+        let j = head.split(',').position(|h| h == name).unwrap();
+        row.split(',').nth(j).unwrap().to_string()
+    };
+    let count = |name: &str| -> u64 { cell(name).parse().unwrap() };
+    let (r, n, t, k) = (2, 30, 20, 8);
+    assert_eq!(cell("status"), "complete", "{what}");
+    assert_eq!(count("realizations"), r, "{what}");
+    assert_eq!(count("events"), 0, "{what}");
+    assert_eq!(count("splits"), r * n * k, "{what}");
+    let excluded = count("excluded_passes");
+    assert_eq!(
+        count("pair_evaluations"),
+        k * (r * n * t - excluded),
+        "{what}"
+    );
 }
 
 /// No lock, staging folder or temporary file in `dir`.
@@ -278,9 +305,9 @@ fn wait_for_lock(path: &Path, pid: u32, limit: Duration) -> bool {
 
 /// Two runs into one folder at once, a run stopped by SIGINT, and the run after it: the second
 /// run is refused with the holder's pid (exit 1) and the previous set is untouched; the
-/// interrupted run ends with exit code 3 and a partial set (issue 17; a killed run's lock is
-/// taken over in `a_stale_lock_of_a_dead_process_is_taken_over` and `tests/ops.rs`); the next
-/// run leaves a clean, complete set. The interrupted run is a refused one started with `--force`,
+/// interrupted run ends with exit code 3 and a partial set (a killed run's lock is taken over
+/// in `a_stale_lock_of_a_dead_process_is_taken_over` and `tests/ops.rs`); the next run leaves a
+/// clean, complete set. The interrupted run is a refused one started with `--force`,
 /// which also shows that `--force` starts refused work.
 #[test]
 fn concurrent_interrupted_and_following_runs_into_one_folder() {
@@ -348,10 +375,10 @@ fn concurrent_interrupted_and_following_runs_into_one_folder() {
     assert_eq!(listing(&dir), msd_set());
     assert_clean(&dir, "after the interruption");
 
-    // The next run replaces the partial set.
+    // The next run replaces the partial set, doing its own scene's work and no more.
     let third = stir(tmp.path(), &["run", small, "--out", d, "--seed", "4"]);
     assert_eq!(third.code, Some(0), "{}", third.stderr);
-    assert!(third.took < Duration::from_secs(5), "{:?}", third.took);
+    assert_small_scene_work(&dir, "after the partial set");
     assert_eq!(listing(&dir), msd_set());
     assert_clean(&dir, "after the partial set");
     let m = std::fs::read_to_string(dir.join("manifest.toml")).unwrap();
@@ -377,7 +404,7 @@ fn a_stale_lock_of_a_dead_process_is_taken_over() {
         &["run", small.to_str().unwrap(), "--out", "out", "--quiet"],
     );
     assert_eq!(o.code, Some(0), "{}", o.stderr);
-    assert!(o.took < Duration::from_secs(5), "{:?}", o.took);
+    assert_small_scene_work(&dir, "stale lock");
     assert_eq!(listing(&dir), msd_set());
     assert_clean(&dir, "stale lock");
     let msd = std::fs::read_to_string(dir.join("msd.csv")).unwrap();

@@ -208,11 +208,6 @@ impl Plan {
             .enumerate()
             .any(|(i, e)| i != index && e.resolves_within() == Some(radius))
     }
-
-    /// The index of effect `name` in channel order.
-    pub fn effect_index(&self, name: &str) -> Option<usize> {
-        self.effects.iter().position(|e| e.name() == name)
-    }
 }
 
 /// A time loop: simulates one realization of a plan, feeding the observers at every output
