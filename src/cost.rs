@@ -3,14 +3,18 @@
 //!
 //! # What is counted
 //! - **Event engine** (`[measure.msd]`, R realizations of N swimmers and T tracers, K output
-//!   times up to `t_last`, mean run time `τ̄ = λ̄/V`):
-//!   - events (run ends) `≈ R·N·(t_last/τ̄ + 1)`; straight swimmers (`law = "infinite"`) never
-//!     end a run, so only their `R·N` first runs;
-//!   - pair evaluations: every run end evaluates its run on every tracer (`events × T`), and
-//!     every output time splits every run in progress on every tracer (`R·N·T·K`);
-//!   - folded pieces: a periodic run of length `s` is cut by the faces into
-//!     `≈ 1 + s(|k_x|+|k_y|+|k_z|)/L` pieces, `1 + 1.5 s/L` on average over directions; an
+//!   times up to `t_last`, mean run time `τ̄ = λ̄/V`): the loop's own work, and each effect's
+//!   share ([`crate::world::EffectSpec::work`], from the run's [`MsdShape`]):
+//!   - events (run ends) `≈ R·N·(t_last/τ̄ + 1)` when an effect acts through the swimmers'
+//!     runs; straight swimmers (`law = "infinite"`) never end a run, so only their `R·N` first
+//!     runs;
+//!   - the far field's pair evaluations: every run end evaluates its run on every tracer
+//!     (`events × T`), and every output time splits every run in progress on every tracer
+//!     (`R·N·T·K`); and its folded pieces: a periodic run of length `s` is cut by the faces
+//!     into `≈ 1 + s(|k_x|+|k_y|+|k_z|)/L` pieces, `1 + 1.5 s/L` on average over directions; an
 //!     antipodal run costs at most two chords more than one piece whatever its length;
+//!   - the near field's integrations of its near pairs, and its own proximity pass when no
+//!     effect hands it the pairs;
 //!   - thermal increments `R·T·t_last/h` (step `h`), and `R·T·K` observations;
 //!   - with `[measure.pdf]` at `K_p` times, `R·T·K_p` histogram records (four values each);
 //!   - memory: the per-realization sums (`R·K` points of 4 numbers, more with several
@@ -20,8 +24,9 @@
 //!   `steps ≈ t_last/dt + K` Heun steps per realization (steps are cut at output times),
 //!   each evaluating every (swimmer, tracer) pair twice with the far field on, and four
 //!   single-swimmer passes per run end inside a step: `R·(2·steps·N + 4·events)·T` stresslet
-//!   lanes (weighted [`STEP_LANE_UNITS`]), one thermal increment per tracer and step, and a
-//!   classification pass over the tracers at each run start.
+//!   lanes (weighted [`STEP_LANE_UNITS`]), the near field's squirmer evaluations, one thermal
+//!   increment per tracer and step, and a classification pass over the tracers at each run
+//!   start.
 //! - **Fast estimator** (`[measure.drr]`, and each point of `[measure.scan]`): the sampled
 //!   runs, `samples × chain_runs(lags)`, and their folded pieces as above. With `samples = n`
 //!   that is exact. With `rel_error = r` the samples needed are
@@ -29,7 +34,8 @@
 //!   of [`BLOCK`]) and capped by `max_samples`.
 //!
 //! # Units and limits
-//! A work unit is one far-field evaluation of a (run, tracer) pair in the event engine's pass,
+//! The ledger ([`WorkEstimate`] and the weights) is [`crate::work`]'s. A work unit is one
+//! far-field evaluation of a (run, tracer) pair in the event engine's pass,
 //! about [`UNITS_PER_SECOND`] a second on the 2-core machine the README's timings come from;
 //! the other operations are weighted by their measured cost relative to it (the `*_UNITS`
 //! constants). The estimate is an order of magnitude, not a promise: it is what decides

@@ -235,7 +235,9 @@ fn obvious_work(s: &Scene) -> f64 {
             RunLaw::Infinite => 0.0,
             law => r * n * t_last / (law.mean() / s.swimmer.speed),
         };
-        if t > 0.0 {
+        // Swimmers are simulated only for an effect that acts through their runs.
+        let swimmer_effect = s.effects.far_field.is_some() || s.effects.near_field.is_some();
+        if t > 0.0 && swimmer_effect {
             w += runs * t + r * n * t * k;
         }
     }

@@ -179,20 +179,8 @@ where
     E: Send,
     F: Fn(&RealizationSums, f64) -> Result<(), E> + Sync,
 {
-    let plan = Plan::from_scene(scene, spec.seed, registry)?;
-    let msd = scene
-        .measures
-        .msd
-        .as_ref()
-        .ok_or(EngineError::NoMsdMeasure)?;
+    let (plan, time_loop) = prepare(scene, registry, spec)?;
     let (a, b) = (spec.range.start, spec.range.end);
-    if a > b || b > msd.realizations {
-        return Err(EngineError::BadRange {
-            start: a,
-            end: b,
-            count: msd.realizations,
-        });
-    }
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(spec.threads)
         .build()
@@ -211,8 +199,6 @@ where
     let halted =
         || stop.load(std::sync::atomic::Ordering::Relaxed) || crate::interrupt::requested();
     let start = Instant::now();
-    let time_loop = time_loop(msd.method);
-    time_loop.check(&plan)?;
     let observers = ObserverSet::from_scene(scene);
     let per: Vec<Option<(RealizationSums, f64)>> = pool.install(|| {
         (a..b)
@@ -251,6 +237,32 @@ where
         interrupted,
         failure: failure.into_inner().ok().flatten(),
     })
+}
+
+/// The plan of `scene` with the effects of `registry` and the time loop of its
+/// `[measure.msd]`, checked, with `spec`'s range checked against its realizations.
+fn prepare(
+    scene: &Scene,
+    registry: &EffectRegistry,
+    spec: &RunRange,
+) -> Result<(Plan, Box<dyn TimeLoop>), EngineError> {
+    let plan = Plan::from_scene(scene, spec.seed, registry)?;
+    let msd = scene
+        .measures
+        .msd
+        .as_ref()
+        .ok_or(EngineError::NoMsdMeasure)?;
+    let (a, b) = (spec.range.start, spec.range.end);
+    if a > b || b > msd.realizations {
+        return Err(EngineError::BadRange {
+            start: a,
+            end: b,
+            count: msd.realizations,
+        });
+    }
+    let time_loop = time_loop(msd.method);
+    time_loop.check(&plan)?;
+    Ok((plan, time_loop))
 }
 
 /// The result's metadata for `scene` run as `spec` with `plan`, taking `wall_s` seconds.

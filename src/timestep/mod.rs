@@ -414,27 +414,43 @@ impl Stepper<'_> {
         events
     }
 
-    /// `pred = h Σ v(x, t₀) + Σ increments` and `x* = x + pred`, wrapped.
+    /// `pred = h Σ v(x, t₀) + Σ increments` (the sums in channel order) and `x* = x + pred`,
+    /// wrapped.
     fn predict(&mut self, pos: &Soa, h: f64) {
-        let nt = pos[0].len();
+        let mut first = true;
+        for (e, p) in self.parts.iter().enumerate() {
+            if p.motion != Motion::Velocity {
+                continue;
+            }
+            for (pr, v) in self.pred.iter_mut().zip(&self.v1[e]) {
+                if first {
+                    pr.copy_from_slice(v);
+                } else {
+                    for (d, x) in pr.iter_mut().zip(v) {
+                        *d += x;
+                    }
+                }
+            }
+            first = false;
+        }
+        for pr in self.pred.iter_mut() {
+            for d in pr.iter_mut() {
+                *d = if first { 0.0 } else { h * *d };
+            }
+        }
+        for (e, p) in self.parts.iter().enumerate() {
+            if p.motion == Motion::Increment && self.inc_on[e] {
+                for (pr, x) in self.pred.iter_mut().zip(&self.inc[e]) {
+                    for (d, x) in pr.iter_mut().zip(x) {
+                        *d += x;
+                    }
+                }
+            }
+        }
         let c = self.cube;
-        for a in 0..3 {
-            for i in 0..nt {
-                let mut v: Option<f64> = None;
-                for (e, p) in self.parts.iter().enumerate() {
-                    if p.motion == Motion::Velocity {
-                        let x = self.v1[e][a][i];
-                        v = Some(v.map_or(x, |s| s + x));
-                    }
-                }
-                let mut d = h * v.unwrap_or(0.0);
-                for (e, p) in self.parts.iter().enumerate() {
-                    if p.motion == Motion::Increment && self.inc_on[e] {
-                        d += self.inc[e][a][i];
-                    }
-                }
-                self.pred[a][i] = d;
-                self.star[a][i] = c.wrap(pos[a][i] + d);
+        for ((st, p), d) in self.star.iter_mut().zip(pos).zip(&self.pred) {
+            for ((st, p), d) in st.iter_mut().zip(p).zip(d) {
+                *st = c.wrap(p + d);
             }
         }
     }
@@ -506,7 +522,6 @@ impl Stepper<'_> {
     /// channel order to the total and the positions.
     fn apply(&mut self, pos: &mut Soa, h: f64, corrected: bool) {
         let half = 0.5 * h;
-        let nt = pos[0].len();
         let mut first = true;
         for (e, p) in self.parts.iter().enumerate() {
             let active = match p.motion {
@@ -516,26 +531,22 @@ impl Stepper<'_> {
             if !active {
                 continue;
             }
-            for a in 0..3 {
-                for i in 0..nt {
-                    let part = match p.motion {
-                        Motion::Velocity => {
-                            let mut d = half * (self.v1[e][a][i] + self.v2[e][a][i]);
-                            if corrected && p.swimmer {
-                                d += self.corr[e][a][i];
-                            }
-                            d
+            let ch = self.channels.get_mut(e);
+            match p.motion {
+                Motion::Velocity => {
+                    let (v1, v2) = (&self.v1[e], &self.v2[e]);
+                    let corr = (corrected && p.swimmer).then(|| &self.corr[e]);
+                    add_part(first, &mut self.d, ch, |a, i| {
+                        let d = half * (v1[a][i] + v2[a][i]);
+                        match corr {
+                            Some(c) => d + c[a][i],
+                            None => d,
                         }
-                        Motion::Increment => self.inc[e][a][i],
-                    };
-                    if first {
-                        self.d[a][i] = part;
-                    } else {
-                        self.d[a][i] += part;
-                    }
-                    if let Some(ch) = self.channels.get_mut(e) {
-                        ch[a][i] += part;
-                    }
+                    });
+                }
+                Motion::Increment => {
+                    let inc = &self.inc[e];
+                    add_part(first, &mut self.d, ch, |a, i| inc[a][i]);
                 }
             }
             first = false;
@@ -544,11 +555,10 @@ impl Stepper<'_> {
             return;
         }
         let c = self.cube;
-        for a in 0..3 {
-            for i in 0..nt {
-                let d = self.d[a][i];
-                self.u[a][i] += d;
-                pos[a][i] = c.wrap(pos[a][i] + d);
+        for ((u, p), d) in self.u.iter_mut().zip(pos.iter_mut()).zip(&self.d) {
+            for ((u, p), d) in u.iter_mut().zip(p.iter_mut()).zip(d) {
+                *u += d;
+                *p = c.wrap(*p + d);
             }
         }
     }
@@ -578,6 +588,31 @@ impl Stepper<'_> {
                             ch[a][i] += d;
                         }
                     }
+                }
+            }
+        }
+    }
+}
+
+/// One effect's share of a step, `part(axis, tracer)` (length): into the step's displacement
+/// `d` (`first`: the first share, else added) and into the effect's channel `ch`.
+#[inline(always)]
+fn add_part(first: bool, d: &mut Soa, ch: Option<&mut Soa>, part: impl Fn(usize, usize) -> f64) {
+    match ch {
+        Some(ch) => {
+            for (a, (d, ch)) in d.iter_mut().zip(ch.iter_mut()).enumerate() {
+                for (i, (d, ch)) in d.iter_mut().zip(ch.iter_mut()).enumerate() {
+                    let x = part(a, i);
+                    *d = if first { x } else { *d + x };
+                    *ch += x;
+                }
+            }
+        }
+        None => {
+            for (a, d) in d.iter_mut().enumerate() {
+                for (i, d) in d.iter_mut().enumerate() {
+                    let x = part(a, i);
+                    *d = if first { x } else { *d + x };
                 }
             }
         }
