@@ -315,7 +315,7 @@ fn small_scene(tracers: u64, msd_times: &str, pdf_times: &str, swimmers: u64) ->
     )
 }
 
-fn pdf_of(r: &RealizationSums) -> PdfSums {
+fn pdf_of(r: &RealizationSums) -> std::borrow::Cow<'_, PdfSums> {
     r.get::<PdfSums>().expect("pdf sums")
 }
 
@@ -353,7 +353,7 @@ fn histograms_are_identical_on_one_and_two_threads_and_half_runs_merge_exactly()
     assert_eq!(back, one.per_realization);
     // Merged totals do not depend on the order of merging.
     let merge = |order: &mut dyn Iterator<Item = usize>| {
-        let mut it = order.map(|i| pdf_of(&one.per_realization[i]).clone());
+        let mut it = order.map(|i| pdf_of(&one.per_realization[i]).into_owned());
         let mut acc = it.next().unwrap();
         for p in it {
             acc.merge(&p).unwrap();

@@ -152,7 +152,7 @@ impl Observer for MsdObserver {
     }
 
     fn finish(self: Box<Self>) -> ObserverSums {
-        self.sums.encode()
+        self.sums.into_stored()
     }
 }
 
@@ -170,7 +170,10 @@ impl BoxSums {
     pub fn of(per: &[RealizationSums]) -> Vec<BoxSums> {
         per.iter()
             .map(|r| BoxSums {
-                sums: r.get::<MsdSums>().unwrap_or_default(),
+                sums: r
+                    .get::<MsdSums>()
+                    .map(|s| s.into_owned())
+                    .unwrap_or_default(),
                 tracers: r.tracers,
             })
             .collect()

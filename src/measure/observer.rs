@@ -15,11 +15,14 @@
 //! ranges and merged give the same list of realizations, and each observer reduces it in
 //! index order, so the result is the same bit for bit.
 
+use std::any::Any;
+use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
+use serde_json::value::RawValue;
 
 use crate::output::{OutputError, OutputSet};
 use crate::scene::Scene;
@@ -69,34 +72,106 @@ pub trait ObserverSpec: Send + Sync {
     }
 }
 
-/// One observer's sums for one realization, in a form that serializes generically (a JSON
-/// value: numbers are kept bit for bit).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(transparent)]
-pub struct ObserverSums(serde_json::Value);
+/// One observer's sums for one realization: the observer's own type while the run holds them,
+/// JSON once written (numbers in shortest round-trip form, so they are read back bit for bit)
+/// and when read back from a journal, until the observer decodes them ([`Sums::decode`]).
+#[derive(Clone)]
+pub struct ObserverSums(Stored);
+
+#[derive(Clone)]
+enum Stored {
+    /// Nothing (an observer that keeps what it sees elsewhere).
+    Empty,
+    /// The observer's sums, and how they become JSON.
+    Typed {
+        value: Arc<dyn Any + Send + Sync>,
+        json: fn(&(dyn Any + Send + Sync)) -> Box<RawValue>,
+    },
+    /// As read back.
+    Json(Arc<RawValue>),
+}
 
 impl ObserverSums {
     /// No sums (an observer that keeps what it sees outside the realization's sums).
     pub fn empty() -> ObserverSums {
-        ObserverSums(serde_json::Value::Null)
+        ObserverSums(Stored::Empty)
+    }
+
+    /// The sums as JSON text.
+    pub fn json(&self) -> Box<RawValue> {
+        match &self.0 {
+            Stored::Empty => null(),
+            Stored::Typed { value, json } => json(value.as_ref()),
+            Stored::Json(raw) => (**raw).to_owned(),
+        }
+    }
+}
+
+/// `null`, as JSON text.
+fn null() -> Box<RawValue> {
+    RawValue::from_string("null".to_string()).unwrap_or_else(|_| unreachable!("valid JSON"))
+}
+
+/// `value`, a `S`, as JSON text. Plain data (numbers, strings, vectors, maps with string keys)
+/// always serializes; `null` would only stand for a type that cannot, which no observer's
+/// sums are.
+fn json_of<S: Sums>(value: &(dyn Any + Send + Sync)) -> Box<RawValue> {
+    value
+        .downcast_ref::<S>()
+        .and_then(|v| serde_json::value::to_raw_value(v).ok())
+        .unwrap_or_else(null)
+}
+
+impl PartialEq for ObserverSums {
+    /// The same JSON text: the same numbers, bit for bit.
+    fn eq(&self, other: &ObserverSums) -> bool {
+        self.json().get() == other.json().get()
+    }
+}
+
+impl std::fmt::Debug for ObserverSums {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.json().get())
+    }
+}
+
+impl Serialize for ObserverSums {
+    fn serialize<Z: serde::Serializer>(&self, z: Z) -> Result<Z::Ok, Z::Error> {
+        match &self.0 {
+            Stored::Json(raw) => raw.serialize(z),
+            _ => self.json().serialize(z),
+        }
+    }
+}
+
+impl<'de> Deserialize<'de> for ObserverSums {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<ObserverSums, D::Error> {
+        let raw = Box::<RawValue>::deserialize(d)?;
+        Ok(ObserverSums(Stored::Json(Arc::from(raw))))
     }
 }
 
 /// The typed sums of an observer: stored under [`Sums::NAME`] in [`RealizationSums`].
-pub trait Sums: Serialize + DeserializeOwned {
+pub trait Sums: Serialize + DeserializeOwned + Clone + Send + Sync + 'static {
     /// The observer's name.
     const NAME: &'static str;
 
     /// The sums as stored.
-    fn encode(&self) -> ObserverSums {
-        // Plain data (numbers, strings, vectors, maps with string keys) always serializes;
-        // `Null` would only stand for a type that cannot, which no observer's sums are.
-        ObserverSums(serde_json::to_value(self).unwrap_or(serde_json::Value::Null))
+    fn into_stored(self) -> ObserverSums {
+        ObserverSums(Stored::Typed {
+            value: Arc::new(self),
+            json: json_of::<Self>,
+        })
     }
 
-    /// The sums of `stored`, when they are sums of this type.
-    fn decode(stored: &ObserverSums) -> Option<Self> {
-        Self::deserialize(&stored.0).ok()
+    /// The sums of `stored`, when they are sums of this type: borrowed while the run holds
+    /// them, decoded from their JSON once read back.
+    fn decode(stored: &ObserverSums) -> Option<Cow<'_, Self>> {
+        match &stored.0 {
+            Stored::Empty => None,
+            Stored::Typed { value, .. } => value.downcast_ref::<Self>().map(Cow::Borrowed),
+            Stored::Json(raw) => serde_json::from_str(raw.get()).ok().map(Cow::Owned),
+        }
     }
 }
 
@@ -256,12 +331,12 @@ pub struct RealizationSums {
 
 impl RealizationSums {
     /// The sums of type `S` (stored under `S::NAME`), when this realization has them.
-    pub fn get<S: Sums>(&self) -> Option<S> {
+    pub fn get<S: Sums>(&self) -> Option<Cow<'_, S>> {
         self.sums.get(S::NAME).and_then(S::decode)
     }
 
     /// Store `sums` under `S::NAME`.
-    pub fn put<S: Sums>(&mut self, sums: &S) {
-        self.sums.insert(S::NAME.to_string(), sums.encode());
+    pub fn put<S: Sums>(&mut self, sums: S) {
+        self.sums.insert(S::NAME.to_string(), sums.into_stored());
     }
 }

@@ -392,6 +392,6 @@ impl Observer for PdfObserver {
     }
 
     fn finish(self: Box<Self>) -> ObserverSums {
-        self.sums.encode()
+        self.sums.into_stored()
     }
 }

@@ -24,6 +24,8 @@
 //!   jackknife over realizations). Both take each bin at its midpoint (the zero bin at 0): a
 //!   relative error of at most 0.39 % in each value.
 
+use std::borrow::Cow;
+
 use serde::Serialize;
 
 use super::observer::RealizationSums;
@@ -213,11 +215,11 @@ impl PdfResult {
     /// The statistics of the pdf sums of `per` (realizations in index order), or `None` when
     /// no realization carries pdf sums.
     pub fn assemble(per: &[RealizationSums], opts: &PdfOptions) -> Option<PdfResult> {
-        let owned: Vec<super::pdf::PdfSums> = per
+        let held: Vec<Cow<super::pdf::PdfSums>> = per
             .iter()
             .filter_map(|r| r.get::<super::pdf::PdfSums>())
             .collect();
-        let sums: Vec<&super::pdf::PdfSums> = owned.iter().collect();
+        let sums: Vec<&super::pdf::PdfSums> = held.iter().map(|s| s.as_ref()).collect();
         let boxes = super::msd::BoxSums::of(per);
         let first = *sums.first()?;
         let q = first.quantization;
@@ -418,7 +420,7 @@ fn exceedance<'a>(groups: impl Iterator<Item = &'a Bins>, edge: u64) -> (Option<
 /// each bin at its midpoint (the zero bin at 0) as the tail statistics take them; values beyond
 /// the recordable range are left out. Empty when no realization carries pdf sums.
 pub fn x_groups(per: &[RealizationSums], m: usize) -> Vec<Vec<Weighted>> {
-    let sums: Vec<super::pdf::PdfSums> = per
+    let sums: Vec<Cow<super::pdf::PdfSums>> = per
         .iter()
         .filter_map(|r| r.get::<super::pdf::PdfSums>())
         .collect();
