@@ -140,9 +140,11 @@ fn stage(out: &mut OutputSet, file: &str, m: &Merged) -> Result<()> {
     let stdout = std::io::stdout();
     match m {
         Merged::Msd(m) => {
-            stir::engine::stage_msd_outputs(&m.scene, &m.result, out)?;
+            let summaries = stir::measure::stage_outputs(&m.scene, &m.result, out)?;
             write_journal(out, file, &m.header, &m.entries)?;
-            writeln!(stdout.lock(), "{}", m.result.summary_text())?;
+            for summary in summaries {
+                writeln!(stdout.lock(), "{summary}")?;
+            }
         }
         Merged::Drr(m) => {
             let mut csv = stir::output::csv_of(&[DrrRow::new(&m.cfg, &m.result)])?;

@@ -1,93 +1,42 @@
 //! The event-driven engine (`[measure.msd]`): swimmer suspensions in a periodic or antipodal
 //! box, tracers, MSD(t) and the long-time diffusivity.
 //!
-//! Time advances from one run end to the next, not by time steps ([`event_loop`]):
+//! Time advances from one run end to the next, not by time steps ([`event_loop`]); time
+//! stepping (`crate::timestep`) is the other [`TimeLoop`] over the same world
+//! ([`crate::world`]):
 //! - **Realizations** are `R` independent boxes, each with its own random streams derived from
 //!   its index (`rng::stream(seed, Purpose::Realization, r)`, and per effect), run in parallel
 //!   with rayon and reduced in index order, so every output bit is the same on any number of
 //!   threads, and any subset of indices ([`RunRange`]) can run on its own and be merged.
-//! - **The population** ([`population`]): `N` swimmers uniform in position and direction, each
-//!   in a stationary run phase; every run end is an event in a queue ([`queue`]), processed in
-//!   time order. The swimmer then tumbles and starts a new run; `run.law = "infinite"` never
+//! - **The population** ([`crate::world::population`]): `N` swimmers uniform in position and
+//!   direction, each in a stationary run phase; every run end is an event in a queue, processed
+//!   in time order. The swimmer then tumbles and starts a new run; `run.law = "infinite"` never
 //!   tumbles.
-//! - **Tracers and pairs** ([`frames`]): each tracer's displacement (total and per effect) and,
-//!   for every (swimmer, tracer) pair, the swimmer's position relative to the tracer at the
-//!   start of its run, in the tracer's cube (periodic: minimum image; antipodal: a frame per
-//!   tracer).
+//! - **Tracers and pairs** ([`crate::world::frames`]): each tracer's displacement (total and per
+//!   effect) and, for every (swimmer, tracer) pair, the swimmer's position relative to the
+//!   tracer at the start of its run, in the tracer's cube (periodic: minimum image; antipodal: a
+//!   frame per tracer).
 //! - **Effects** ([`crate::effects`]) move the tracers: the far field at run ends, thermal noise
-//!   on its own clock. Only the effects the scene lists are built: without a swimmer effect no
-//!   swimmer is drawn and no pair is stored.
+//!   on its own clock. Only the effects the scene lists are built ([`EffectRegistry`]): without
+//!   a swimmer effect no swimmer is drawn and no pair is stored.
 //! - **Observers** ([`crate::measure`]) record the reported displacements at output times: MSD
 //!   sums per realization; errors come from the spread between realizations.
 
 pub mod event_loop;
-pub mod frames;
-mod pdf_out;
-pub mod population;
-pub mod queue;
 
 use std::ops::Range;
-use std::path::Path;
 use std::time::Instant;
 
 pub use crate::effects::far_field::KernelPass;
 pub use crate::measure::msd::{DiffusivityFit, MsdPoint, MsdResult, ResultMeta};
 pub use crate::measure::{Counters, RealizationSums};
-pub use event_loop::simulate;
-pub use frames::{Pairs, Tracers};
-pub use pdf_out::{pdf_options, stage_pdf_outputs};
-pub use population::Population;
+pub use crate::world::{EngineError, Plan, MAX_PAIRS};
+pub use event_loop::EventLoop;
 
-use crate::domain::{Boundary, Domain};
 use crate::driver::Driver;
-use crate::scene::{Effects, MsdMethod, Scene};
-use crate::simd::SimdPath;
-use crate::swimmer::{RunLaw, TumbleLaw};
-
-/// Each (swimmer, tracer) pair stores its run-start position (24 bytes; 48 with the antipodal
-/// stamp); above this many pairs per box the run is refused rather than exhausting memory
-/// (each worker thread holds one box).
-pub const MAX_PAIRS: u64 = 10_000_000;
-
-/// Everything one realization needs, resolved once from the scene.
-#[derive(Debug, Clone)]
-pub struct Plan {
-    /// Periodic or antipodal cube.
-    pub domain: Domain,
-    /// Its side `L` (length).
-    pub side: f64,
-    /// `κ/V` (length²): far-field kernel displacements are in these units.
-    pub kappa_over_v: f64,
-    /// Swimming speed `V` (length/time).
-    pub speed: f64,
-    /// The swimmer `(a, V, β)`.
-    pub swimmer: crate::swimmer::SwimmerParams,
-    /// Run-length law.
-    pub run_law: RunLaw,
-    /// Tumble law.
-    pub tumble: TumbleLaw,
-    /// Swimmers per box `N`.
-    pub swimmers: usize,
-    /// Tracers per box `T`.
-    pub tracers: usize,
-    /// The effects the scene lists, with their settings.
-    pub effects: Effects,
-    /// Output times, ascending (time).
-    pub times: Vec<f64>,
-    /// Master seed.
-    pub seed: u64,
-    /// Vector path of the hot loops.
-    pub simd: SimdPath,
-    /// `[measure.pdf]`: which output times the histogram observer records (`None`: off).
-    pub pdf: Option<crate::measure::pdf::PdfPlan>,
-}
-
-impl Plan {
-    /// Whether the box is periodic (else antipodal).
-    pub fn periodic(&self) -> bool {
-        self.domain.boundary() == Boundary::Periodic
-    }
-}
+use crate::measure::ObserverSet;
+use crate::scene::{MsdMethod, Scene};
+use crate::world::{EffectRegistry, TimeLoop};
 
 /// Which realizations to run, and how.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -102,134 +51,17 @@ pub struct RunRange {
     pub range: Range<u64>,
 }
 
-/// Why the engine refused a scene, or failed to run it.
-#[derive(Debug, thiserror::Error)]
-pub enum EngineError {
-    /// The scene has no `[measure.msd]` table.
-    #[error("the scene has no [measure.msd] table: the event engine has nothing to measure")]
-    NoMsdMeasure,
-    /// The event engine needs a finite box.
-    #[error(
-        "[domain] bc = \"unbounded\": the event engine simulates a finite box; use \
-         bc = \"periodic\" or \"antipodal\" with a box side (or `stir drr` for open space)"
-    )]
-    Unbounded,
-    /// No swimmer count could be resolved.
-    #[error("[suspension]: the swimmer count in the box is not known")]
-    NoSwimmerCount,
-    /// Too many swimmers or tracers to index.
-    #[error("{what} = {value} is too large for the event engine (at most {max})")]
-    TooLarge {
-        /// Which quantity.
-        what: &'static str,
-        /// Its value.
-        value: u64,
-        /// The limit.
-        max: u64,
-    },
-    /// The per-pair state would not fit in memory.
-    #[error(
-        "{swimmers} swimmers × {tracers} tracers = {pairs} pairs per box (at most {max}): each \
-         pair holds its own state; use fewer tracers per box and more realizations"
-    )]
-    TooManyPairs {
-        /// Swimmers per box.
-        swimmers: u64,
-        /// Tracers per box.
-        tracers: u64,
-        /// Their product.
-        pairs: u64,
-        /// [`MAX_PAIRS`].
-        max: u64,
-    },
-    /// Time stepping outside a periodic box.
-    #[error("[measure.msd] method = \"timestep\" needs a periodic box (domain.bc = \"periodic\")")]
-    TimestepNeedsPeriodic,
-    /// A realization range outside `0..R`.
-    #[error("realizations {start}..{end} are not within 0..{count}")]
-    BadRange {
-        /// First index.
-        start: u64,
-        /// One past the last.
-        end: u64,
-        /// Realizations in the scene.
-        count: u64,
-    },
-    /// The thread pool could not be built.
-    #[error("could not start {threads} worker threads")]
-    ThreadPool {
-        /// Threads requested.
-        threads: usize,
-        /// The cause.
-        #[source]
-        source: rayon::ThreadPoolBuildError,
-    },
+/// Resolve the engine's plan from a validated scene and a seed, with the built-in effects.
+pub fn plan_from_scene(scene: &Scene, seed: u64) -> Result<Plan, EngineError> {
+    Plan::from_scene(scene, seed, &EffectRegistry::builtin())
 }
 
-/// Resolve the engine's plan from a validated scene and a seed.
-pub fn plan_from_scene(scene: &Scene, seed: u64) -> Result<Plan, EngineError> {
-    let msd = scene
-        .measures
-        .msd
-        .as_ref()
-        .ok_or(EngineError::NoMsdMeasure)?;
-    let side = match (scene.domain.boundary(), scene.domain.side()) {
-        (Boundary::Unbounded, _) | (_, None) => return Err(EngineError::Unbounded),
-        (_, Some(l)) => l,
-    };
-    let swimmers = scene
-        .suspension
-        .swimmers
-        .ok_or(EngineError::NoSwimmerCount)?;
-    let limit = u32::MAX as u64;
-    for (what, value) in [("swimmers", swimmers), ("tracers", scene.tracers)] {
-        if value > limit {
-            return Err(EngineError::TooLarge {
-                what,
-                value,
-                max: limit,
-            });
-        }
+/// The time loop of `[measure.msd] method`.
+pub fn time_loop(method: MsdMethod) -> Box<dyn TimeLoop> {
+    match method {
+        MsdMethod::Events => Box::new(EventLoop),
+        MsdMethod::Timestep { dt } => Box::new(crate::timestep::Timestep { dt }),
     }
-    if scene.effects.far_field.is_some() || scene.effects.near_field.is_some() {
-        let pairs = swimmers.saturating_mul(scene.tracers);
-        if pairs > MAX_PAIRS {
-            return Err(EngineError::TooManyPairs {
-                swimmers,
-                tracers: scene.tracers,
-                pairs,
-                max: MAX_PAIRS,
-            });
-        }
-    }
-    let mut times: Vec<f64> = msd
-        .times
-        .iter()
-        .copied()
-        .filter(|t| t.is_finite() && *t >= 0.0)
-        .collect();
-    times.sort_by(f64::total_cmp);
-    times.dedup();
-    Ok(Plan {
-        domain: scene.domain,
-        side,
-        kappa_over_v: scene.swimmer.kappa_over_v(),
-        speed: scene.swimmer.speed,
-        swimmer: scene.swimmer,
-        run_law: scene.run_law,
-        tumble: scene.tumble,
-        swimmers: swimmers as usize,
-        tracers: scene.tracers as usize,
-        effects: scene.effects,
-        pdf: scene
-            .measures
-            .pdf
-            .as_ref()
-            .map(|p| crate::measure::pdf::PdfPlan::new(&p.times, &times, scene.swimmer.radius)),
-        times,
-        seed,
-        simd: SimdPath::detect(),
-    })
 }
 
 /// Run `[measure.msd]` of `scene`: all `R` realizations on `threads` workers (0 = all cores),
@@ -237,6 +69,17 @@ pub fn plan_from_scene(scene: &Scene, seed: u64) -> Result<Plan, EngineError> {
 /// otherwise) unless `quiet`.
 pub fn run_msd(
     scene: &Scene,
+    seed: u64,
+    threads: usize,
+    quiet: bool,
+) -> Result<MsdResult, EngineError> {
+    run_msd_with(scene, &EffectRegistry::builtin(), seed, threads, quiet)
+}
+
+/// [`run_msd`] with the effects of `registry`.
+pub fn run_msd_with(
+    scene: &Scene,
+    registry: &EffectRegistry,
     seed: u64,
     threads: usize,
     quiet: bool,
@@ -253,8 +96,10 @@ pub fn run_msd(
         quiet,
         range: 0..r,
     };
-    let (meta, per) = run_realizations(scene, &spec)?;
-    Ok(MsdResult::assemble(meta, per))
+    let sup = Supervisor::new(&scene.name);
+    let run = run_supervised_with(scene, registry, &spec, &sup, |_, _| Ok::<(), ()>(()))?;
+    let per = run.done.into_iter().map(|(s, _)| s).collect();
+    Ok(MsdResult::assemble(run.meta, per))
 }
 
 /// Run the realizations `spec.range` of `scene`'s `[measure.msd]` and return their sums, in
@@ -318,20 +163,24 @@ where
     E: Send,
     F: Fn(&RealizationSums, f64) -> Result<(), E> + Sync,
 {
-    let plan = plan_from_scene(scene, spec.seed)?;
-    let msd = scene
-        .measures
-        .msd
-        .as_ref()
-        .ok_or(EngineError::NoMsdMeasure)?;
+    run_supervised_with(scene, &EffectRegistry::builtin(), spec, sup, on_done)
+}
+
+/// [`run_supervised`] with the effects of `registry`.
+pub fn run_supervised_with<E, F>(
+    scene: &Scene,
+    registry: &EffectRegistry,
+    spec: &RunRange,
+    sup: &Supervisor,
+    on_done: F,
+) -> Result<Supervised<E>, EngineError>
+where
+    E: Send,
+    F: Fn(&RealizationSums, f64) -> Result<(), E> + Sync,
+{
+    let (plan, time_loop) = prepare(scene, registry, spec)?;
     let (a, b) = (spec.range.start, spec.range.end);
-    if a > b || b > msd.realizations {
-        return Err(EngineError::BadRange {
-            start: a,
-            end: b,
-            count: msd.realizations,
-        });
-    }
+
     let todo = (a..b).filter(|r| !sup.skip.contains(r)).count() as u64;
     // A bar on a terminal, a line a minute otherwise (crate::progress).
     let bar = crate::progress::Progress::new(&sup.label, "realizations", todo, spec.quiet);
@@ -358,15 +207,9 @@ where
         .record(&record)
         .progress(&bar);
     let start = Instant::now();
-    let method = msd.method;
-    if matches!(method, MsdMethod::Timestep { .. }) && !plan.periodic() {
-        return Err(EngineError::TimestepNeedsPeriodic);
-    }
+    let observers = ObserverSet::from_scene(scene);
     let per = driver.run(a..b, |r| {
-        let out = match method {
-            MsdMethod::Events => simulate(&plan, r),
-            MsdMethod::Timestep { dt } => crate::timestep::simulate(&plan, dt, r),
-        };
+        let out = time_loop.simulate(&plan, r, &observers);
         // The event loop stops early when interrupted: such sums are incomplete.
         (!crate::interrupt::requested()).then_some(out)
     });
@@ -381,6 +224,32 @@ where
         interrupted,
         failure: failure.into_inner().ok().flatten(),
     })
+}
+
+/// The plan of `scene` with the effects of `registry` and the time loop of its
+/// `[measure.msd]`, checked, with `spec`'s range checked against its realizations.
+fn prepare(
+    scene: &Scene,
+    registry: &EffectRegistry,
+    spec: &RunRange,
+) -> Result<(Plan, Box<dyn TimeLoop>), EngineError> {
+    let plan = Plan::from_scene(scene, spec.seed, registry)?;
+    let msd = scene
+        .measures
+        .msd
+        .as_ref()
+        .ok_or(EngineError::NoMsdMeasure)?;
+    let (a, b) = (spec.range.start, spec.range.end);
+    if a > b || b > msd.realizations {
+        return Err(EngineError::BadRange {
+            start: a,
+            end: b,
+            count: msd.realizations,
+        });
+    }
+    let time_loop = time_loop(msd.method);
+    time_loop.check(&plan)?;
+    Ok((plan, time_loop))
 }
 
 /// The result's metadata for `scene` run as `spec` with `plan`, taking `wall_s` seconds.
@@ -404,10 +273,7 @@ pub fn result_meta(scene: &Scene, plan: &Plan, spec: &RunRange, wall_s: f64) -> 
         planned: spec.range.end - spec.range.start,
         shard: None,
         simd: plan.simd.name(),
-        effects: crate::effects::build(plan, 0)
-            .iter()
-            .map(|e| e.name())
-            .collect(),
+        effects: plan.effect_names(),
     }
 }
 
