@@ -8,8 +8,8 @@ use std::f64::consts::PI;
 use stir::domain::Domain;
 use stir::estimate::drr::DrrConfig;
 use stir::estimate::split::{
-    entrainment, entrainment_by_sampling, estimate_split, EntrainmentSettings, SplitConfig,
-    SplitResult,
+    entrainment, entrainment_by_sampling, estimate_split, CaptureChoice, EntrainmentSettings,
+    SplitConfig, SplitResult,
 };
 use stir::kernel::squirmer::Squirmer;
 use stir::scene::{ChainLength, DrrStop};
@@ -37,6 +37,7 @@ fn config(beta: f64, run_law: RunLaw, samples: u64, near: f64, seed: u64) -> Spl
         near_radius: near,
         tolerance: 1e-8,
         entrainment: EntrainmentSettings::default_for(1.0),
+        capture: CaptureChoice::Auto,
     }
 }
 

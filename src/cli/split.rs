@@ -7,10 +7,12 @@ use clap::Args;
 use serde::Serialize;
 
 use stir::estimate::drr::DrrConfig;
-use stir::estimate::split::{estimate_split, EntrainmentSettings, SplitConfig, SplitResult};
+use stir::estimate::split::{
+    estimate_split, CaptureChoice, CaptureWeights, EntrainmentSettings, SplitConfig, SplitResult,
+};
 use stir::scene::raw::{BcName, RawNearField};
 
-use super::flags::{self, ModelArgs};
+use super::flags::{self, FlagError, ModelArgs};
 
 /// `stir split`.
 #[derive(Args)]
@@ -27,6 +29,17 @@ pub struct SplitArgs {
     /// Near-field integrator tolerance (relative); default 1e-8.
     #[arg(long, allow_hyphen_values = true)]
     tolerance: Option<f64>,
+    /// Weight of the capture components (chains whose tracer starts a run inside its closed
+    /// streamlines), in [0, 0.9]; 0 with --shell 0 is the natural-rate estimator. Default: by
+    /// |β| and λ (`CaptureWeights::default_for`).
+    #[arg(long, allow_hyphen_values = true)]
+    capture: Option<f64>,
+    /// Weight of the separatrix-shell components, in [0, 0.9] (capture + shell ≤ 0.9).
+    #[arg(long, allow_hyphen_values = true)]
+    shell: Option<f64>,
+    /// Half-width of the separatrix shell in cos θ, in (0, 1); default 0.1.
+    #[arg(long, allow_hyphen_values = true)]
+    shell_width: Option<f64>,
     /// Print one CSV row (with header) instead of a summary.
     #[arg(long)]
     csv: bool,
@@ -53,6 +66,12 @@ pub struct SplitRow {
     pub near_radius: f64,
     pub samples: u64,
     pub wall_s: f64,
+    pub capture_weight: f64,
+    pub shell_weight: f64,
+    pub d_ride: f64,
+    pub d_ride_stderr: f64,
+    pub d_ride_lag: f64,
+    pub d_ride_lag_stderr: f64,
 }
 
 impl SplitRow {
@@ -75,6 +94,12 @@ impl SplitRow {
             near_radius: cfg.near_radius,
             samples: r.samples,
             wall_s: r.wall_s,
+            capture_weight: r.capture.capture,
+            shell_weight: r.capture.shell,
+            d_ride: r.d_ride.value,
+            d_ride_stderr: r.d_ride.stderr,
+            d_ride_lag: r.d_ride_lag.value,
+            d_ride_lag_stderr: r.d_ride_lag.stderr,
         }
     }
 }
@@ -111,8 +136,49 @@ pub fn config_from(scene: &stir::scene::Scene) -> Result<SplitConfig> {
         near_radius: nf.radius,
         tolerance: nf.tolerance,
         entrainment: EntrainmentSettings::default_for(scene.swimmer.radius),
+        capture: CaptureChoice::Auto,
         base,
     })
+}
+
+/// The capture weights of the flags (the defaults for `cfg`'s point where not given).
+fn capture_flags(a: &SplitArgs, cfg: &SplitConfig) -> Result<CaptureChoice, FlagError> {
+    if a.capture.is_none() && a.shell.is_none() && a.shell_width.is_none() {
+        return Ok(CaptureChoice::Auto);
+    }
+    let auto = stir::estimate::split::capture_weights(cfg);
+    let w = CaptureWeights {
+        capture: a.capture.unwrap_or(auto.capture),
+        shell: a.shell.unwrap_or(auto.shell),
+        shell_width: a.shell_width.unwrap_or(auto.shell_width),
+    };
+    let max = CaptureWeights::MAX_TOTAL;
+    let bad = |flag, v: f64, rule| FlagError::Value {
+        flag,
+        value: v.to_string(),
+        rule,
+    };
+    if !(0.0..=max).contains(&w.capture) {
+        return Err(bad("--capture", w.capture, "must be a number in [0, 0.9]"));
+    }
+    if !(0.0..=max).contains(&w.shell) {
+        return Err(bad("--shell", w.shell, "must be a number in [0, 0.9]"));
+    }
+    if w.capture + w.shell > max {
+        return Err(bad(
+            "--shell",
+            w.shell,
+            "must be at most 0.9 minus --capture (the radial components keep a tenth)",
+        ));
+    }
+    if !(w.shell_width > 0.0 && w.shell_width < 1.0) {
+        return Err(bad(
+            "--shell-width",
+            w.shell_width,
+            "must be a number in (0, 1)",
+        ));
+    }
+    Ok(CaptureChoice::Weights(w))
 }
 
 /// A readable summary: the four quantities in units of `nVa⁴` and as fractions of `D_total`.
@@ -149,9 +215,21 @@ pub fn summary(cfg: &SplitConfig, r: &SplitResult) -> String {
     s += &line("D_rr", &r.d_rr);
     s += &line("D_entr", &r.d_entr);
     s += &line("residual", &r.residual);
+    s += &line("rides", &r.d_ride);
+    s += &line("ride lags", &r.d_ride_lag);
     s += &format!(
-        "  cost: {} chains ({} lags), {} runs integrated near ({} trapped, {} steps), {:.3} s wall",
+        "  cost: {} chains ({} lags), {} runs integrated near ({} trapped, {} steps), {:.3} s wall\n",
         r.samples, r.chain, r.near_runs, r.trapped_runs, r.steps, r.wall_s
+    );
+    s += &format!(
+        "  capture: weights {} (closed region), {} (separatrix shell, half-width {}); {} chains \
+         drawn, {} runs integrated for them ({} steps)",
+        r.capture.capture,
+        r.capture.shell,
+        r.capture.shell_width,
+        r.capture_drawn,
+        r.capture_runs,
+        r.capture_steps
     );
     s
 }
@@ -167,7 +245,8 @@ pub fn cmd_split(a: SplitArgs) -> Result<()> {
         tolerance: a.tolerance,
     });
     let scene = flags::validate(raw)?;
-    let cfg = config_from(&scene)?;
+    let mut cfg = config_from(&scene)?;
+    cfg.capture = capture_flags(&a, &cfg)?;
     super::gate(
         &stir::cost::estimate_split(&cfg, 1),
         a.force,

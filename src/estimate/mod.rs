@@ -11,3 +11,4 @@ pub mod pdf;
 pub mod pdf_invert;
 pub mod scan;
 pub mod split;
+pub mod split_capture;

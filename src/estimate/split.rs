@@ -55,6 +55,9 @@ use crate::scene::DrrStop;
 use crate::simd::{dispatch, Isa, Kernel, SimdPath};
 use crate::stats::{Estimate, PairTally, Tally};
 
+use super::split_capture::{Capture, CaptureCost};
+pub use super::split_capture::{CaptureChoice, CaptureWeights};
+
 /// How `D_entr` is computed: straight passes of length `length` over `ρ ∈ [0, rho_max]`
 /// (lengths, in units of the swimmer radius when built by [`EntrainmentSettings::default_for`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,6 +92,9 @@ pub struct SplitConfig {
     pub tolerance: f64,
     /// `D_entr`'s quadrature.
     pub entrainment: EntrainmentSettings,
+    /// The capture components of the chains' proposal ([`super::split_capture`]);
+    /// [`CaptureWeights::OFF`] is the natural-rate estimator.
+    pub capture: CaptureChoice,
 }
 
 /// `stir split`'s result; diffusivities in units of `n V a⁴`.
@@ -116,6 +122,18 @@ pub struct SplitResult {
     pub steps: u64,
     /// Sampled runs that would start with the tracer inside the body (left out of `D_total`).
     pub inside_body: u64,
+    /// The rides' share of `D_total`: the `|Δ_j|²` terms of the runs marked `trapped`.
+    pub d_ride: Estimate,
+    /// The lag terms `Δ_j·Δ_{j+l}` with a trapped run on either side.
+    pub d_ride_lag: Estimate,
+    /// The capture weights used.
+    pub capture: CaptureWeights,
+    /// Chains drawn by a capture component.
+    pub capture_drawn: u64,
+    /// Near-field integrations the capture components made (inverse runs of the draws and the
+    /// forward runs of their densities), and their steps (not in `near_runs`, `steps`).
+    pub capture_runs: u64,
+    pub capture_steps: u64,
     /// Wall time (s).
     pub wall_s: f64,
 }
@@ -127,26 +145,42 @@ pub struct SplitResult {
 /// `1/((ρ + a) ln((ρ_t + a)/a))` and a uniform azimuth. Multiple importance sampling with the
 /// balance heuristic: every sample's weight is `1/q` with `q` the whole mixture's density at
 /// the sampled chain.
+///
+/// With capture weights `w_c + w_s > 0` the mixture also has the capture components of
+/// [`super::split_capture`] with those weights; the tube and the radial components share the
+/// rest as 0.4 : 0.6.
 #[derive(Debug, Clone, Copy)]
 struct SplitProposal {
     base: Proposal,
     /// Weight of the tube component.
     w_tube: f64,
+    /// Weight of the radial components (`1 − w_tube − w_c − w_s`).
+    w_radial: f64,
     /// Tube radius `ρ_t` (length) and `ln((ρ_t + a)/a)`.
     rho_t: f64,
     log_norm: f64,
     a: f64,
+    /// The capture components, when on.
+    capture: Option<Capture>,
 }
 
 impl SplitProposal {
-    fn new(base: Proposal, near_radius: f64, a: f64) -> SplitProposal {
+    fn new(base: Proposal, near_radius: f64, a: f64, capture: Option<Capture>) -> SplitProposal {
         let rho_t = 2.0 * near_radius.max(a);
+        let w_cap = capture.map_or(0.0, |c| c.weight());
+        let w_tube = if capture.is_some() {
+            0.4 * (1.0 - w_cap)
+        } else {
+            0.4
+        };
         SplitProposal {
             base,
-            w_tube: 0.4,
+            w_tube,
+            w_radial: 1.0 - w_tube - w_cap,
             rho_t,
             log_norm: ((rho_t + a) / a).ln(),
             a,
+            capture,
         }
     }
 
@@ -190,19 +224,26 @@ impl SplitProposal {
 struct SplitTally {
     /// (total, rr) long-time integrands, jointly.
     long: PairTally,
+    /// The total's ride terms and ride lag terms ([`ride_parts`]).
+    ride: Tally,
+    ride_lag: Tally,
     near_runs: u64,
     trapped: u64,
     steps: u64,
     inside: u64,
+    capture: CaptureCost,
 }
 
 impl SplitTally {
     fn merge(&mut self, o: &SplitTally) {
         self.long.merge(&o.long);
+        self.ride.merge(&o.ride);
+        self.ride_lag.merge(&o.ride_lag);
         self.inside += o.inside;
         self.near_runs += o.near_runs;
         self.trapped += o.trapped;
         self.steps += o.steps;
+        self.capture.merge(&o.capture);
     }
 }
 
@@ -213,6 +254,10 @@ struct SplitBuf {
     total: Vec<f64>,
     /// The far field's (length).
     rr: Vec<f64>,
+    /// Whether run `j` started with the tracer in its closed region (a ride).
+    trapped: Vec<bool>,
+    /// The near runs' `(p, Δ)` (start and displacement), for the capture density.
+    model: Vec<Option<(Vector3<f64>, Vector3<f64>)>>,
 }
 
 /// `D_rr` and `D_total` integrands of one chain: `(1/M) Σ |Δ_j|² + 2 Σ_l (1/(M−l)) Σ Δ_j·Δ_{j+l}`.
@@ -224,6 +269,26 @@ fn chain_integrand(d: &[f64], m: usize, lags: u32) -> f64 {
         v += 2.0 * dot(&d[..n3], &d[3 * l..3 * l + n3]) / (m - l) as f64;
     }
     v
+}
+
+/// The parts of [`chain_integrand`] that rides carry: `(1/M) Σ_{j trapped} |Δ_j|²`, and the
+/// lag terms `2 Σ_l (1/(M−l)) Σ_j Δ_j·Δ_{j+l}` with run `j` or run `j + l` trapped.
+fn ride_parts(d: &[f64], trapped: &[bool], lags: u32) -> (f64, f64) {
+    let m = trapped.len();
+    let at = |j: usize| Vector3::new(d[3 * j], d[3 * j + 1], d[3 * j + 2]);
+    let mut ride = 0.0;
+    for j in (0..m).filter(|&j| trapped[j]) {
+        ride += at(j).norm_squared();
+    }
+    let mut lag = 0.0;
+    for l in 1..=(lags as usize).min(m - 1) {
+        let mut s = 0.0;
+        for j in (0..m - l).filter(|&j| trapped[j] || trapped[j + l]) {
+            s += at(j).dot(&at(j + l));
+        }
+        lag += 2.0 * s / (m - l) as f64;
+    }
+    (ride / m as f64, lag)
 }
 
 /// One block of `n` chains from stream `block`.
@@ -253,6 +318,8 @@ fn run_block<I: Isa>(
         },
         total: vec![0.0; 3 * m + DOT_CHUNK],
         rr: vec![0.0; 3 * m + DOT_CHUNK],
+        trapped: vec![false; m],
+        model: vec![None; m],
     };
     let w_vertex = prop.w_ends * 2.0 / (m as f64 + 1.0);
     let mut unused = 0u64;
@@ -265,16 +332,25 @@ fn run_block<I: Isa>(
             sp.sample_tube(c, j, &mut rng);
             j
         } else {
-            c.place(prop, &domain, &mut rng)
+            match &sp.capture {
+                Some(cap) if u - sp.w_tube < cap.weight() => {
+                    match cap.place(c, u - sp.w_tube, &mut rng, &mut t.capture) {
+                        Some(v) => v,
+                        None => {
+                            // No preimage in the capture maps' valid region: a zero sample.
+                            t.long.push(0.0, 0.0);
+                            t.ride.push(0.0);
+                            t.ride_lag.push(0.0);
+                            continue;
+                        }
+                    }
+                }
+                _ => c.place(prop, &domain, &mut rng),
+            }
         };
         let q = w_vertex * prop.radial_density(c.x[v].norm_squared());
         let q = c.evaluate::<I>(&domain, v, prop, (q, w_vertex), 0.0, &mut unused);
-        let q = (1.0 - sp.w_tube) * q + sp.tube_density(c);
-        let w = if q.is_finite() && q > 0.0 {
-            1.0 / q
-        } else {
-            0.0
-        };
+        let q = sp.w_radial * q + sp.tube_density(c);
         // The tracer moves: `shift` is its displacement by the chain's earlier runs, so each
         // run acts on the tracer where the earlier runs left it (a tracer carried along by the
         // body is met again by the next run, which a fixed tracer would miss). `D_rr` keeps
@@ -283,6 +359,8 @@ fn run_block<I: Isa>(
         for j in 0..m {
             let far = Vector3::new(c.d[3 * j], c.d[3 * j + 1], c.d[3 * j + 2]) * kv;
             let x = c.x[j] - shift;
+            b.trapped[j] = false;
+            b.model[j] = None;
             let moved = if shift == Vector3::zeros() && x.norm_squared() < a2 {
                 // The run would start with the tracer inside the swimmer's body, which a
                 // tracer never is: the body excludes that volume.
@@ -296,6 +374,10 @@ fn run_block<I: Isa>(
                 t.near_runs += 1;
                 t.trapped += u64::from(r.trapped);
                 t.steps += r.steps;
+                b.trapped[j] = r.trapped;
+                if lift == Vector3::zeros() {
+                    b.model[j] = Some((x, r.delta));
+                }
                 r.delta + lift
             } else if shift == Vector3::zeros() {
                 far
@@ -306,9 +388,25 @@ fn run_block<I: Isa>(
             b.rr[3 * j..3 * j + 3].copy_from_slice(far.as_slice());
             b.total[3 * j..3 * j + 3].copy_from_slice(moved.as_slice());
         }
+        let q = match &sp.capture {
+            Some(cap) => q + cap.density(c, &b.model, &mut t.capture),
+            None => q,
+        };
+        let w = if q.is_finite() && q > 0.0 {
+            1.0 / q
+        } else {
+            0.0
+        };
         let total = finite_or_zero(chain_integrand(&b.total, m, lags) * w);
         let rr = finite_or_zero(chain_integrand(&b.rr, m, lags) * w);
         t.long.push(total, rr);
+        let (ride, ride_lag) = if b.trapped.contains(&true) {
+            ride_parts(&b.total, &b.trapped, lags)
+        } else {
+            (0.0, 0.0)
+        };
+        t.ride.push(finite_or_zero(ride * w));
+        t.ride_lag.push(finite_or_zero(ride_lag * w));
     }
     t
 }
@@ -380,12 +478,14 @@ pub fn estimate_split(cfg: &SplitConfig) -> Result<SplitResult, DrrError> {
     let start = Instant::now();
     let base = &cfg.base;
     let lags = split_lags(base);
+    let sq = Squirmer::new(&base.swimmer);
+    let weights = capture_weights(cfg);
     let prop = SplitProposal::new(
         Proposal::new(Domain::unbounded(), base.run_law.mean()),
         cfg.near_radius,
         base.swimmer.radius,
+        Capture::new(&sq, weights, cfg.near_radius, cfg.tolerance),
     );
-    let sq = Squirmer::new(&base.swimmer);
     let path = SimdPath::detect().folds();
     struct Op<'a> {
         cfg: &'a SplitConfig,
@@ -463,6 +563,13 @@ pub fn estimate_split(cfg: &SplitConfig) -> Result<SplitResult, DrrError> {
     Ok(finish(cfg, &sq, lags, tally, start.elapsed().as_secs_f64()))
 }
 
+/// The capture weights of `cfg`'s point (its choice resolved for its `β` and `λ`).
+pub fn capture_weights(cfg: &SplitConfig) -> CaptureWeights {
+    let b = &cfg.base;
+    cfg.capture
+        .weights(b.swimmer.beta, b.run_law.mean() / b.swimmer.radius)
+}
+
 fn finish(cfg: &SplitConfig, sq: &Squirmer, lags: u32, t: SplitTally, wall_s: f64) -> SplitResult {
     let a = cfg.base.swimmer.radius;
     // D = (n/6τ) ∫ E[...] d³r with τ = λ̄/V: in units of n V a⁴ that is E[...]/(6 λ̄ a⁴).
@@ -495,6 +602,16 @@ fn finish(cfg: &SplitConfig, sq: &Squirmer, lags: u32, t: SplitTally, wall_s: f6
         trapped_runs: t.trapped,
         steps: t.steps,
         inside_body: t.inside,
+        d_ride: est(&t.ride).scaled(c),
+        d_ride_lag: est(&t.ride_lag).scaled(c),
+        capture: {
+            // What ran: no capture components without a closed region.
+            let w = capture_weights(cfg);
+            Capture::new(sq, w, cfg.near_radius, cfg.tolerance).map_or(CaptureWeights::OFF, |_| w)
+        },
+        capture_drawn: t.capture.drawn,
+        capture_runs: t.capture.runs,
+        capture_steps: t.capture.steps,
         wall_s,
     }
 }

@@ -24,7 +24,7 @@
 //! close to the tracer cancel. The remaining cancellation is the physical zero of the dipole
 //! field on its nodal cone `3 cos²θ = 1`, where the first-order displacement vanishes.
 
-use nalgebra::Vector3;
+use nalgebra::{Matrix3, Vector3};
 
 use crate::simd::{dispatch, Isa, Kernel, Real, SimdPath};
 
@@ -97,6 +97,26 @@ pub fn a_k(p: &Vector3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
     let r = r2.sqrt();
     let inv_r = 1.0 / r;
     (k + p * (k.dot(p) / r2)) * inv_r
+}
+
+/// `∂A_k/∂p` (1/length², as a matrix `[a][b] = ∂A_k^a/∂p^b`) of [`a_k`]:
+/// `(−k p̂ᵀ + (k·p̂) I + p̂ kᵀ − 3 (k·p̂) p̂ p̂ᵀ) / |p|²`; zero where [`a_k`] is. Its operator norm
+/// is at most `3/|p|²` (the antisymmetric part has norm `sin θ`, the symmetric one `2|cos θ|`).
+pub fn a_k_gradient(p: &Vector3<f64>, k: &Vector3<f64>) -> Matrix3<f64> {
+    let r2 = p.norm_squared();
+    if !(r2 >= R_ZERO * R_ZERO) || !r2.is_finite() {
+        return Matrix3::zeros();
+    }
+    let u = p / r2.sqrt();
+    let c = k.dot(&u);
+    (-k * u.transpose() + Matrix3::identity() * c + u * k.transpose()
+        - u * u.transpose() * (3.0 * c))
+        / r2
+}
+
+/// `∂/∂p` of [`run_displacement`] (1/length), `∇A_k(p + s k) − ∇A_k(p)` ([`a_k_gradient`]).
+pub fn run_displacement_gradient(p: &Vector3<f64>, k: &Vector3<f64>, s: f64) -> Matrix3<f64> {
+    a_k_gradient(&(p + k * s), k) - a_k_gradient(p, k)
 }
 
 /// Displacement of a fixed tracer, in units of `κ/V`, by a straight run of length `s ≥ 0`
@@ -513,5 +533,34 @@ mod tests {
         // run starts at the tracer
         let d = run_displacement(&Vector3::zeros(), &k, 2.0);
         assert!(d.iter().all(|x| x.is_finite()));
+    }
+
+    /// The gradient against fourth-order central differences of `run_displacement`, and
+    /// its bound `3/|p|²` per end.
+    #[test]
+    fn run_displacement_gradient_matches_finite_differences() {
+        let k = Vector3::new(0.48, -0.6, 0.64);
+        for (p, s) in [
+            (Vector3::new(3.0, -2.0, 1.5), 7.0),
+            (Vector3::new(-0.4, 0.9, 0.2), 0.5),
+            (Vector3::new(30.0, 10.0, -5.0), 100.0),
+        ] {
+            let g = run_displacement_gradient(&p, &k, s);
+            let h = 1e-3 * p.norm();
+            for b in 0..3 {
+                let mut e = Vector3::zeros();
+                e[b] = h;
+                let f = |t: f64| run_displacement(&(p + e * t), &k, s);
+                let d = (f(-2.0) - f(-1.0) * 8.0 + f(1.0) * 8.0 - f(2.0)) / (12.0 * h);
+                for a in 0..3 {
+                    // Truncation ~h⁴ |∂⁵A| ~ (h/|p|)⁴/|p|² relative, far below 1e-6 here.
+                    assert!((g[(a, b)] - d[a]).abs() <= 1e-6 * g.norm(), "{p:?} {a}{b}");
+                }
+            }
+            let q = p + k * s;
+            let bound = 3.0 / p.norm_squared() + 3.0 / q.norm_squared();
+            let op = g.svd(false, false).singular_values.max();
+            assert!(op <= bound * (1.0 + 1e-12), "{g} {bound}");
+        }
     }
 }

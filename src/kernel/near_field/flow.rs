@@ -59,7 +59,7 @@ pub(crate) struct Flow {
 }
 
 /// `B1/V` of a force-free squirmer (`V = 2B1/3`).
-const B1: f64 = 1.5;
+pub(crate) const B1: f64 = 1.5;
 
 impl Flow {
     /// The dimensionless flow of `sq` (`b2 = B2/V`; `B1/V = 3/2` by force balance, as
@@ -223,13 +223,13 @@ fn golden_max(f: impl Fn(f64) -> f64, lo: f64, hi: f64, n: usize) -> f64 {
 
 /// `F(x) = x (x² + x + 1)/(x + 1) = x² + x/(x + 1)`, increasing on `x ≥ 1` from `3/2`.
 #[inline]
-fn f_of(x: f64) -> f64 {
+pub(crate) fn f_of(x: f64) -> f64 {
     x * x + x / (x + 1.0)
 }
 
 /// The root `x ≥ 1` of `F(x) = q` for `q > 3/2` (1 otherwise): Newton kept inside a bisection
 /// bracket. `F(x) ≥ x²`, so the root lies in `[1, √q]`.
-fn f_inverse(q: f64) -> f64 {
+pub(crate) fn f_inverse(q: f64) -> f64 {
     if q.is_nan() || q <= B1 || q.is_infinite() {
         return 1.0;
     }

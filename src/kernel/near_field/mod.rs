@@ -23,9 +23,13 @@
 //! - [`drift_integrals`]: the drift volume `∫ Δz 2πρ dρ` and the entrainment integral
 //!   `(1/6) ∫ |Δ|² 2πρ dρ` over the plane of starts.
 //! - [`PassRow`], [`DriftRow`], [`summary`]: output for the `stir pass` command.
+//! - [`ClosedRegion`], [`SeparatrixShell`], [`start_for_end`]: tracer positions in the closed
+//!   region and around its separatrix with exactly known densities, and the start of a run
+//!   that ends at a given point (module `capture`).
 //!
 //! Derivations, checks and measured accuracy/cost tables: `docs/near_field.md`.
 
+pub mod capture;
 pub mod drift;
 pub mod flow;
 pub(crate) mod integrate;
@@ -34,6 +38,7 @@ pub(crate) mod orbit;
 pub mod pass;
 pub mod run;
 
+pub use capture::{end_for_start, start_for_end, ClosedRegion, Reach, SeparatrixShell};
 pub use drift::{drift_integrals, DriftResult};
 pub use flow::{
     closed_region_width, in_closed_region, lab_frame_velocity, stagnation_point, stream_function,

@@ -1,0 +1,472 @@
+//! The split's capture components: chains whose tracer starts a run of the chain inside that
+//! run's region of closed streamlines (it rides the whole run) or in a shell around the
+//! separatrix (it lingers at the stagnation points), drawn on purpose and weighted exactly.
+//!
+//! # The components
+//! Component `(C, j)` of weight `w_c/M` (`M` runs in the chain, `j` uniform) places the chain so
+//! that `Φ_j`, a point fixed by the chain's geometry, is uniform in the closed region `C(k_j)`
+//! of run `j` ([`ClosedRegion`]); `(S, j)` of weight `w_s/M` makes it uniform in the separatrix
+//! shell `S(k_j)` ([`SeparatrixShell`]). `Φ_j` is where run `j` finds the tracer if only run
+//! `j − 1` has moved it:
+//! - `Φ_0 = −x_0`, the tracer (at the origin) relative to the swimmer's start `x_0`: exactly
+//!   where run 0 finds it;
+//! - for `j ≥ 1`, the end of run `j − 1`, relative to the swimmer, for a tracer that starts that
+//!   run at the origin and moves in the full field ([`end_for_start`]). The draw inverts this one
+//!   run ([`start_for_end`], by time reversal): the end is drawn in the set, the start follows,
+//!   and the chain is laid out from vertex `j − 1`.
+//!
+//! The estimator's tracer is moved by runs `0 … j − 2` as well (a few hundredths of `a` at
+//! `λ = 100 a`, mostly by the far field), so it is not exactly at `Φ_j`; that costs variance
+//! (a ride that the components did not aim at carries the natural-rate weight), never bias:
+//! the components are densities in the chain's position, whatever the estimator does with it.
+//!
+//! # The density at every sample
+//! Multiple importance sampling with the balance heuristic needs the whole mixture's density
+//! at every sample: `q_cap = Σ_j [ (w_c/M) 1_C(Φ_j)/V_c + (w_s/M) 1_S(Φ_j)/V_S ]`. The full-field
+//! map of run `j − 1` is volume-preserving (the flow is incompressible; to the integrator's
+//! tolerance), so the draw's density in the chain's position is `1/V_c` (`1/V_S`) on the
+//! preimage of the set. `Φ_j` costs one near-field integration, needed only when it can fall in
+//! a set: [`Reach`] rules out, exactly, every start whose stream function is too low to end
+//! within the sets' outer radius (most samples); `Φ_1` of a run 0 that the estimator integrated
+//! from the origin anyway is that run's result.
+//!
+//! # Precision
+//! `V_c` and `V_S` are closed forms (exact to rounding). The map and its inverse agree to the
+//! integrator's tolerance (`1e-8` by default), so a drawn end moves by `~1e-8 a` when the
+//! density recomputes it: the share of draws that can change their membership that way is
+//! `~1e-8 a × area/volume`, far below any statistical error.
+
+use nalgebra::{Matrix3, Vector3};
+use rand::Rng;
+
+use super::chain::ChainBuf;
+use crate::domain::segment_min_dist_sq;
+use crate::kernel::far_field::{run_displacement, run_displacement_gradient};
+use crate::kernel::near_field::{
+    moving_tracer_displacement, start_for_end, ClosedRegion, NearRun, Reach, SeparatrixShell,
+};
+use crate::kernel::squirmer::Squirmer;
+
+/// The capture components' weights in the split's proposal (fractions of all samples).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CaptureWeights {
+    /// Weight `w_c` of the closed-region components, in `[0, 0.9]`.
+    pub capture: f64,
+    /// Weight `w_s` of the separatrix-shell components, in `[0, 0.9]`; `w_c + w_s ≤ 0.9`.
+    pub shell: f64,
+    /// The shell's half-width `h` in `cos θ`, in `(0, 1)`.
+    pub shell_width: f64,
+}
+
+impl CaptureWeights {
+    /// No capture components: the natural-rate estimator.
+    pub const OFF: CaptureWeights = CaptureWeights {
+        capture: 0.0,
+        shell: 0.0,
+        shell_width: 0.1,
+    };
+
+    /// Largest `w_c + w_s`: the radial and tube components keep at least this share, so that
+    /// every chain that contributes can be drawn.
+    pub const MAX_TOTAL: f64 = 0.9;
+
+    /// The defaults for dipole strength `beta` and mean run length `lambda` (in units of the
+    /// swimmer radius): none without a closed region (`|β| ≤ 3/4`), otherwise the weights of
+    /// the least variance per unit of work measured over `|β| ∈ {1, 2, 3}` and `λ ∈ [3, 1000] a`
+    /// (`docs/split.md`).
+    pub fn default_for(beta: f64, lambda: f64) -> CaptureWeights {
+        if beta.abs() <= 0.75 || !lambda.is_finite() {
+            return CaptureWeights::OFF;
+        }
+        let capture = if lambda < 10.0 { 0.1 } else { 0.3 };
+        CaptureWeights {
+            capture,
+            shell: 0.0,
+            shell_width: 0.1,
+        }
+    }
+
+    /// Whether any capture component is on.
+    pub fn any(&self) -> bool {
+        self.capture > 0.0 || self.shell > 0.0
+    }
+}
+
+/// How the split chooses its capture weights.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum CaptureChoice {
+    /// [`CaptureWeights::default_for`] the point's `β` and `λ`.
+    Auto,
+    /// These weights.
+    Weights(CaptureWeights),
+}
+
+impl CaptureChoice {
+    /// The weights for dipole strength `beta` and mean run length `lambda` (units of `a`).
+    pub fn weights(&self, beta: f64, lambda: f64) -> CaptureWeights {
+        match self {
+            CaptureChoice::Auto => CaptureWeights::default_for(beta, lambda),
+            CaptureChoice::Weights(w) => *w,
+        }
+    }
+}
+
+/// Counters of the capture components, per block.
+#[derive(Debug, Clone, Copy, Default)]
+pub(crate) struct CaptureCost {
+    /// Samples drawn by a capture or shell component.
+    pub(crate) drawn: u64,
+    /// Near-field integrations for the draws (inverse runs) and for `Φ_j` (forward runs).
+    pub(crate) runs: u64,
+    /// Their integrator steps.
+    pub(crate) steps: u64,
+    /// Draws with no preimage in the maps' valid region (zero samples).
+    pub(crate) void: u64,
+}
+
+impl CaptureCost {
+    pub(crate) fn merge(&mut self, o: &CaptureCost) {
+        self.drawn += o.drawn;
+        self.runs += o.runs;
+        self.steps += o.steps;
+        self.void += o.void;
+    }
+
+    fn count(&mut self, r: &NearRun) {
+        self.runs += 1;
+        self.steps += r.steps;
+    }
+}
+
+/// The capture components of one split (module docs).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Capture {
+    /// `w_c`, `w_s`.
+    pub(crate) w_cap: f64,
+    pub(crate) w_shell: f64,
+    region: ClosedRegion,
+    shell: Option<SeparatrixShell>,
+    reach: Reach,
+    sq: Squirmer,
+    /// `κ/V` (length²): the far field's scale ([`run_displacement`] times this).
+    kv: f64,
+    tol: f64,
+    a2: f64,
+    /// `R_p²`: the earlier runs that pass within `R_p` of vertex `f` move the tracer of `F_f`
+    /// in the full field.
+    rp2: f64,
+    /// `R_safe`: the far-field map of a run is one-to-one where both its ends are at least
+    /// this far from the tracer (length; module docs).
+    r_safe: f64,
+    /// A start farther than this from the axis of a run cannot end it within reach (length):
+    /// [`Reach`]'s bound as a distance.
+    rho_reach: f64,
+}
+
+/// Fixed-point iterations allowed to invert a far-field map (the contraction factor is at
+/// most 0.8 where the inverse is valid, and far smaller in practice).
+const INVERSE_ITERATIONS: usize = 400;
+
+/// `Y` with `Y + κ/V·Δ(X_i − Y) = y` and `Y` in the map's valid region, by fixed-point iteration
+/// from `y`; `None` when there is none.
+type Inverse = Option<Vector3<f64>>;
+
+impl Capture {
+    /// The components of weights `w` for `sq`, the split's near radius `near_radius` (length)
+    /// and the near-field tolerance `tol`; `None` when they are all off or `sq` has no closed
+    /// region.
+    pub(crate) fn new(
+        sq: &Squirmer,
+        w: CaptureWeights,
+        near_radius: f64,
+        tol: f64,
+    ) -> Option<Capture> {
+        if !w.any() {
+            return None;
+        }
+        let region = ClosedRegion::new(sq)?;
+        let shell = if w.shell > 0.0 {
+            Some(SeparatrixShell::new(sq, w.shell_width)?)
+        } else {
+            None
+        };
+        let outer = region
+            .outer_radius()
+            .max(shell.map_or(0.0, |s| s.outer_radius()));
+        let rp = near_radius.max(0.0) + outer;
+        let reach = Reach::new(sq, outer);
+        let kv = sq.kappa() / sq.speed;
+        // Smallest R with 6|κ/V|/(R − 4|κ/V|/R)² ≤ 0.8 (module docs).
+        let u = (6.0 * kv.abs() / 0.8).sqrt();
+        let r_safe = 0.5 * (u + (u * u + 16.0 * kv.abs()).sqrt());
+        Some(Capture {
+            w_cap: w.capture,
+            w_shell: if shell.is_some() { w.shell } else { 0.0 },
+            region,
+            shell,
+            reach,
+            sq: *sq,
+            kv,
+            tol,
+            a2: sq.radius * sq.radius,
+            rp2: rp * rp,
+            r_safe,
+            rho_reach: reach.axis_distance_bound(),
+        })
+    }
+
+    /// `w_c + w_s`.
+    pub(crate) fn weight(&self) -> f64 {
+        self.w_cap + self.w_shell
+    }
+
+    /// Whether `F_f` moves its tracer through run `i < f − 1` in the full field: the run's
+    /// path passes within `R_p` of vertex `f` (a property of the chain's shape).
+    #[inline]
+    fn selected(&self, c: &ChainBuf, i: usize, f: usize) -> bool {
+        segment_min_dist_sq(&(c.x[i] - c.x[f]), &c.k[i], c.s[i]) < self.rp2
+    }
+
+    /// Whether the far-field map of run `i` is valid (one-to-one) at the tracer `y`: both ends
+    /// at least `R_safe` away.
+    #[inline]
+    fn far_valid(&self, c: &ChainBuf, i: usize, y: &Vector3<f64>) -> bool {
+        let r2 = self.r_safe * self.r_safe;
+        (c.x[i] - y).norm_squared() >= r2 && (c.x[i + 1] - y).norm_squared() >= r2
+    }
+
+    /// The far field's displacement of a tracer at `y` by run `i` (length).
+    #[inline]
+    fn far(&self, c: &ChainBuf, i: usize, y: &Vector3<f64>) -> Vector3<f64> {
+        run_displacement(&(c.x[i] - y), &c.k[i], c.s[i]) * self.kv
+    }
+
+    /// The inverse of the far-field map of run `i` at `y` (see [`Inverse`]).
+    fn far_inverse(&self, c: &ChainBuf, i: usize, y: &Vector3<f64>) -> Inverse {
+        let mut z = *y;
+        for _ in 0..INVERSE_ITERATIONS {
+            let next = y - self.far(c, i, &z);
+            let step = (next - z).norm();
+            z = next;
+            if step <= 4.0 * f64::EPSILON * (1.0 + z.norm()) {
+                return self.far_valid(c, i, &z).then_some(z);
+            }
+        }
+        None
+    }
+
+    /// Whether `r` (the tracer relative to vertex `j`) is the end of a ride of run `j − 1`: in
+    /// that run's closed region, which a tracer cannot enter during the run.
+    #[inline]
+    fn rode(&self, c: &ChainBuf, j: usize, r: &Vector3<f64>) -> bool {
+        j >= 1 && self.region.contains(r, &c.k[j - 1])
+    }
+
+    /// Draw the chain's position from the component that `y ∈ [0, w_c + w_s)` selects
+    /// (`[0, w_c)`: a closed region, the rest: a shell; the run `j` from the position of `y` in
+    /// its interval); returns the vertex placed (the one [`ChainBuf::evaluate`] starts from),
+    /// or `None` when the draw has no preimage in the maps' valid region (the sample then
+    /// counts as zero).
+    pub(crate) fn place<R: Rng + ?Sized>(
+        &self,
+        c: &mut ChainBuf,
+        y: f64,
+        rng: &mut R,
+        cost: &mut CaptureCost,
+    ) -> Option<usize> {
+        let m = c.k.len();
+        let pick = |t: f64| ((t * m as f64) as usize).min(m - 1);
+        let (j, mut r) = match self.shell {
+            Some(shell) if y >= self.w_cap => {
+                let j = pick((y - self.w_cap) / self.w_shell);
+                (j, shell.sample(&c.k[j], rng))
+            }
+            _ => {
+                let j = pick(y / self.w_cap);
+                (j, self.region.sample(&c.k[j], rng))
+            }
+        };
+        cost.drawn += 1;
+        // The chain's shape with vertex j at 0 (the evaluation lays it out again from the
+        // placed vertex).
+        c.x[j] = Vector3::zeros();
+        for i in (0..j).rev() {
+            c.x[i] = c.x[i + 1] - c.k[i] * c.s[i];
+        }
+        // Back along the rides that end at r, to the fresh capture f.
+        let mut f = j;
+        while self.rode(c, f, &r) {
+            let (start, run) = start_for_end(&self.sq, &r, &c.k[f - 1], c.s[f - 1], self.tol);
+            cost.count(&run);
+            r = start;
+            f -= 1;
+        }
+        if f == 0 {
+            c.x[0] = -r;
+            return Some(0);
+        }
+        // Back through F_f: run f − 1, then the earlier runs, latest first. `y_t` is the
+        // tracer in the shape's frame.
+        let (start, run) = start_for_end(&self.sq, &r, &c.k[f - 1], c.s[f - 1], self.tol);
+        cost.count(&run);
+        let mut y_t = c.x[f - 1] + start;
+        for i in (0..f - 1).rev() {
+            if self.selected(c, i, f) {
+                let end = y_t - c.x[i + 1];
+                let (start, run) = start_for_end(&self.sq, &end, &c.k[i], c.s[i], self.tol);
+                cost.count(&run);
+                y_t = c.x[i] + start;
+            } else {
+                let Some(z) = self.far_inverse(c, i, &y_t) else {
+                    cost.void += 1;
+                    return None;
+                };
+                y_t = z;
+            }
+        }
+        // The tracer's start is the origin.
+        c.x[f - 1] -= y_t;
+        Some(f - 1)
+    }
+
+    /// The capture components' density (per unit volume, weights included) at the evaluated
+    /// chain `c`. `model[j]` is the estimator's own full-field integration of run `j`, when it
+    /// made one: `(p, Δ)` (the swimmer relative to the tracer at the start, the tracer's
+    /// displacement), reused where a map here starts run `j` at the same point.
+    pub(crate) fn density(
+        &self,
+        c: &ChainBuf,
+        model: &[Option<(Vector3<f64>, Vector3<f64>)>],
+        cost: &mut CaptureCost,
+    ) -> f64 {
+        let m = c.k.len();
+        let (mut n_c, mut n_s) = (0.0, 0.0);
+        let mut count = |j: usize, r: &Vector3<f64>, jac: f64| {
+            let captured = self.region.contains(r, &c.k[j]);
+            if captured {
+                n_c += jac;
+            }
+            if let Some(shell) = &self.shell {
+                if shell.contains(r, &c.k[j]) {
+                    n_s += jac;
+                }
+            }
+            captured
+        };
+        for f in 0..m {
+            let end = if f == 0 {
+                Some((-c.x[0], 1.0))
+            } else {
+                self.fresh(c, f, model, cost)
+            };
+            let Some((mut r, jac)) = end else { continue };
+            if self.rode(c, f, &r) {
+                // Counted, if at all, along the rides from its own fresh capture.
+                continue;
+            }
+            // Φ_j = F_f(x) for j = f, then the rides that follow it.
+            let mut j = f;
+            while count(j, &r, jac) && j + 1 < m {
+                let delta = self.run(c, j, &(-r), model, cost);
+                r = r - c.k[j] * c.s[j] + delta;
+                j += 1;
+                if !self.rode(c, j, &r) {
+                    // Numerically released (a start within the tolerance of the separatrix):
+                    // the draw's inverse would not come back through this ride.
+                    break;
+                }
+            }
+        }
+        let mut q = self.w_cap * n_c / (m as f64 * self.region.volume());
+        if let Some(shell) = &self.shell {
+            q += self.w_shell * n_s / (m as f64 * shell.volume());
+        }
+        q
+    }
+
+    /// `F_f(x)` for `f ≥ 1` (relative to vertex `f`) and the Jacobian `|det ∂F_f/∂x|`, or `None`
+    /// when it cannot lie in a set or leaves the maps' valid region (a far-field map with an end
+    /// within `R_safe`, a full-field start inside a body).
+    fn fresh(
+        &self,
+        c: &ChainBuf,
+        f: usize,
+        model: &[Option<(Vector3<f64>, Vector3<f64>)>],
+        cost: &mut CaptureCost,
+    ) -> Option<(Vector3<f64>, f64)> {
+        let k = c.k[f - 1];
+        // Cheap exact pruning, when every earlier run is far: with ends at distances ≥ d_i
+        // from the origin, |Δ_i| ≤ 4|κ/V|/d_i (|A_k(r)| ≤ 2/r), so if every d_i ≥ 4 B₀,
+        // B₀ = Σ 4|κ/V|/d_i, the tracer stays within 2 B₀ of the origin (each step then moves
+        // it by at most 4|κ/V|/(d_i/2)); too far from run f − 1's axis, it cannot end within
+        // reach.
+        let mut b0 = 0.0;
+        let mut d_min = f64::INFINITY;
+        let mut any_full = false;
+        for i in 0..f - 1 {
+            if self.selected(c, i, f) {
+                any_full = true;
+                break;
+            }
+            let d = c.x[i].norm().min(c.x[i + 1].norm());
+            d_min = d_min.min(d);
+            b0 += 4.0 * self.kv.abs() / d;
+        }
+        if !any_full && d_min >= 4.0 * b0 {
+            let o = -c.x[f - 1];
+            let rho0 = (o - k * o.dot(&k)).norm();
+            if rho0 > self.rho_reach + 2.0 * b0 * (1.0 + 1e-9) {
+                return None;
+            }
+        }
+        let mut y_t = Vector3::<f64>::zeros();
+        let mut jac = 1.0;
+        for i in 0..f - 1 {
+            if self.selected(c, i, f) {
+                let p = c.x[i] - y_t;
+                if p.norm_squared() < self.a2 {
+                    return None;
+                }
+                y_t += self.run(c, i, &p, model, cost);
+            } else {
+                if !self.far_valid(c, i, &y_t) {
+                    return None;
+                }
+                let p = c.x[i] - y_t;
+                let g = run_displacement_gradient(&p, &c.k[i], c.s[i]) * self.kv;
+                // The map y ↦ y + κ/V Δ(X_i − y) has Jacobian matrix I − κ/V ∇Δ.
+                jac *= (Matrix3::identity() - g).determinant().abs();
+                y_t += run_displacement(&p, &c.k[i], c.s[i]) * self.kv;
+            }
+        }
+        let p = c.x[f - 1] - y_t;
+        let start = -p;
+        if p.norm_squared() < self.a2 || !self.reach.may_end_within(&start, &k) {
+            return None;
+        }
+        let delta = self.run(c, f - 1, &p, model, cost);
+        Some((start - k * c.s[f - 1] + delta, jac))
+    }
+
+    /// The full-field displacement of the tracer by run `j` from `p` (the swimmer relative to
+    /// the tracer): the estimator's own integration when it started run `j` at the same point
+    /// (to `1e-12` relative: the two lay the chain out with different roundings), otherwise a
+    /// new one.
+    fn run(
+        &self,
+        c: &ChainBuf,
+        j: usize,
+        p: &Vector3<f64>,
+        model: &[Option<(Vector3<f64>, Vector3<f64>)>],
+        cost: &mut CaptureCost,
+    ) -> Vector3<f64> {
+        if let Some((pm, dm)) = model[j] {
+            if (p - pm).norm() <= 1e-12 * (1.0 + p.norm()) {
+                return dm;
+            }
+        }
+        let r = moving_tracer_displacement(&self.sq, p, &c.k[j], c.s[j], self.tol);
+        cost.count(&r);
+        r.delta
+    }
+}
