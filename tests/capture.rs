@@ -159,7 +159,10 @@ fn closed_region_volume_matches_quadrature_of_the_stream_function() {
         .zip(&cfg.quoted_tol)
     {
         let got = ClosedRegion::new(&sq(*b)).unwrap().volume();
-        assert!((got - v).abs() <= *tol, "β {b}: V_c {got} vs the quoted {v}");
+        assert!(
+            (got - v).abs() <= *tol,
+            "β {b}: V_c {got} vs the quoted {v}"
+        );
     }
     for beta in [0.0, 0.5, 0.75, -0.75] {
         assert!(ClosedRegion::new(&sq(beta)).is_none(), "β {beta}");
@@ -198,7 +201,13 @@ fn shell_band_at(shell: &SeparatrixShell, side: f64, x: f64) -> Vec<(f64, f64)> 
 fn shell_moment_at(shell: &SeparatrixShell, side: f64, x: f64, p: i32) -> f64 {
     shell_band_at(shell, side, x)
         .iter()
-        .map(|(lo, hi)| if p == 0 { hi - lo } else { 0.5 * (hi * hi - lo * lo) })
+        .map(|(lo, hi)| {
+            if p == 0 {
+                hi - lo
+            } else {
+                0.5 * (hi * hi - lo * lo)
+            }
+        })
         .sum()
 }
 
@@ -217,7 +226,11 @@ fn shell_volume_matches_quadrature_of_its_membership() {
                 "β {beta}, h {h}: V_S = {:.10} (quadrature {v:.10}, rel. diff {rel:.1e})",
                 shell.volume()
             );
-            assert!(rel <= cfg.rel_tol, "β {beta} h {h}: {} vs {v}", shell.volume());
+            assert!(
+                rel <= cfg.rel_tol,
+                "β {beta} h {h}: {} vs {v}",
+                shell.volume()
+            );
             // Nothing beyond the outer radius.
             assert!(shell_band_at(&shell, side, xo * (1.0 + 1e-9)).is_empty());
         }
@@ -286,7 +299,10 @@ fn draws_are_uniform_in_their_sets() {
         }
         // Outside points have density 0.
         let k = Vector3::z();
-        assert_eq!(region.density(&Vector3::new(0.0, 0.0, -side * 1.5), &k), 0.0);
+        assert_eq!(
+            region.density(&Vector3::new(0.0, 0.0, -side * 1.5), &k),
+            0.0
+        );
         assert_eq!(region.density(&Vector3::new(0.0, 0.0, side * 0.5), &k), 0.0);
     }
 }
@@ -317,7 +333,10 @@ fn the_inverse_run_undoes_the_forward_run() {
                     .map(|run| cfg.factor * run.steps as f64 * cfg.tol * (1.0 + run.delta.norm()))
                     .sum::<f64>();
                 worst = worst.max(err / bound);
-                assert!(err <= bound, "β {beta}, {end:?}, s {len}: {err:e} > {bound:e}");
+                assert!(
+                    err <= bound,
+                    "β {beta}, {end:?}, s {len}: {err:e} > {bound:e}"
+                );
                 assert!(start.norm() >= 1.0 && again.norm() >= 1.0);
                 if region.contains(&end, &k) {
                     // A ride: the start is in the region too, and the run is trapped.
@@ -369,7 +388,10 @@ fn reach_rules_out_only_starts_that_cannot_end_near() {
 fn the_sets_of_minus_beta_are_the_mirror_images() {
     let mut r = rng(17, 0);
     for beta in [1.0, 2.0, 3.0] {
-        let (p, m) = (ClosedRegion::new(&sq(beta)).unwrap(), ClosedRegion::new(&sq(-beta)).unwrap());
+        let (p, m) = (
+            ClosedRegion::new(&sq(beta)).unwrap(),
+            ClosedRegion::new(&sq(-beta)).unwrap(),
+        );
         let (ps, ms) = (
             SeparatrixShell::new(&sq(beta), 0.1).unwrap(),
             SeparatrixShell::new(&sq(-beta), 0.1).unwrap(),

@@ -8,14 +8,16 @@ use std::f64::consts::PI;
 use stir::domain::Domain;
 use stir::estimate::drr::DrrConfig;
 use stir::estimate::split::{
-    entrainment, entrainment_by_sampling, estimate_split, CaptureChoice, EntrainmentSettings,
-    SplitConfig, SplitResult,
+    entrainment, entrainment_by_sampling, estimate_split, CaptureChoice, CaptureWeights,
+    EntrainmentSettings, SplitConfig, SplitResult,
 };
 use stir::kernel::squirmer::Squirmer;
 use stir::scene::{ChainLength, DrrStop};
+use stir::stats::Estimate;
 use stir::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
 
-/// A split of `β` with `run_law`, `samples` chains, `R_near = near` (radius 1, speed 1).
+/// A split of `β` with `run_law`, `samples` chains, `R_near = near` (radius 1, speed 1), the
+/// default capture weights.
 fn config(beta: f64, run_law: RunLaw, samples: u64, near: f64, seed: u64) -> SplitConfig {
     SplitConfig {
         base: DrrConfig {
@@ -191,4 +193,118 @@ fn the_engine_agrees_with_d_total() {
         sp.d_total.value
     );
     assert!(r.counters.get("near_pairs") > 0);
+}
+
+/// A split with capture weights `w` (`None`: the default for the point).
+fn with_capture(mut cfg: SplitConfig, w: Option<CaptureWeights>) -> SplitConfig {
+    cfg.capture = w.map_or(CaptureChoice::Auto, CaptureChoice::Weights);
+    cfg
+}
+
+fn weights(capture: f64, shell: f64) -> Option<CaptureWeights> {
+    Some(CaptureWeights {
+        capture,
+        shell,
+        shell_width: 0.1,
+    })
+}
+
+/// `|a − b| < k σ_combined` for two estimates.
+fn agree(a: &Estimate, b: &Estimate, k: f64) -> bool {
+    (a.value - b.value).abs() < k * a.stderr.hypot(b.stderr)
+}
+
+/// The capture components change the variance, never the estimate: the natural-rate estimator
+/// (capture weights 0) and mixtures with closed-region and shell components agree within 4σ
+/// (combined), for a pusher and a puller (their regions lie on opposite sides of the body) and
+/// for fixed and exponential runs (whose run lengths vary from chain to chain). λ = 10 a keeps
+/// the natural-rate estimator's error at a few percent at test size; the two mixtures of the
+/// first case are also compared with each other.
+#[test]
+fn capture_components_leave_the_estimate_unchanged() {
+    let cases: [(f64, RunLaw, u64, &[(f64, f64)], u64); 3] = [
+        (
+            2.0,
+            RunLaw::Fixed(10.0),
+            21,
+            &[(0.1, 0.0), (0.6, 0.05)],
+            16_384,
+        ),
+        (-2.0, RunLaw::Fixed(10.0), 22, &[(0.3, 0.1)], 16_384),
+        (2.0, RunLaw::Exponential(10.0), 23, &[(0.3, 0.0)], 32_768),
+    ];
+    for (beta, law, seed, mixes, n) in cases {
+        let natural = split(&with_capture(
+            config(beta, law, 120_000, 5.0, seed),
+            weights(0.0, 0.0),
+        ));
+        assert!(
+            natural.d_total.stderr < 0.05 * natural.d_total.value,
+            "resolving power"
+        );
+        let runs: Vec<SplitResult> = mixes
+            .iter()
+            .map(|&(c, sh)| {
+                split(&with_capture(
+                    config(beta, law, n, 5.0, seed + 100),
+                    weights(c, sh),
+                ))
+            })
+            .collect();
+        for (m, w) in runs.iter().zip(mixes) {
+            println!(
+                "β {beta} {law:?}: natural {} ± {}, mixture {w:?}: {} ± {} (rides {} ± {}, {} drawn)",
+                natural.d_total.value,
+                natural.d_total.stderr,
+                m.d_total.value,
+                m.d_total.stderr,
+                m.d_ride.value,
+                m.d_ride.stderr,
+                m.capture_drawn
+            );
+            assert!(
+                agree(&natural.d_total, &m.d_total, 4.0),
+                "β {beta}, mixture {w:?}"
+            );
+            assert!(
+                agree(&natural.residual, &m.residual, 4.0),
+                "β {beta}, mixture {w:?}"
+            );
+            assert!(m.capture_drawn > 0 && m.trapped_runs > natural.trapped_runs);
+            assert!(m.d_total.stderr < 0.03 * m.d_total.value, "resolving power");
+        }
+        if let [a, b] = &runs[..] {
+            assert!(
+                agree(&a.d_total, &b.d_total, 4.0),
+                "β {beta}: the two mixtures"
+            );
+        }
+    }
+}
+
+/// Time reversal maps a pusher's run onto a puller's (B2 → −B2) along −k, traversed backwards;
+/// uniform starts map onto uniform ends (the flow is incompressible) and uniform tumbles are
+/// reversible, so `D_total` and the residual are the same at β and −β, exactly. The capture
+/// regions lie on opposite sides of the body, so this catches a sign slip in the components.
+#[test]
+fn plus_and_minus_beta_give_the_same_split() {
+    for (bi, beta) in [1.0, 2.0, 3.0].into_iter().enumerate() {
+        for (li, lambda) in [30.0, 100.0, 300.0].into_iter().enumerate() {
+            let seed = 40 + 10 * bi as u64 + li as u64;
+            let run =
+                |b: f64, seed: u64| split(&config(b, RunLaw::Fixed(lambda), 8_192, 5.0, seed));
+            let (p, m) = (run(beta, seed), run(-beta, seed + 1000));
+            let z = (p.d_total.value - m.d_total.value) / p.d_total.stderr.hypot(m.d_total.stderr);
+            println!(
+                "|β| {beta}, λ {lambda}: D_total {} ± {} (β > 0), {} ± {} (β < 0), z = {z:.2}",
+                p.d_total.value, p.d_total.stderr, m.d_total.value, m.d_total.stderr
+            );
+            assert!(z.abs() < 4.0, "|β| {beta}, λ {lambda}: z = {z}");
+            assert!(
+                agree(&p.residual, &m.residual, 4.0),
+                "|β| {beta}, λ {lambda}"
+            );
+            assert!(p.d_total.stderr < 0.03 * p.d_total.value, "resolving power");
+        }
+    }
 }

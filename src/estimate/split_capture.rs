@@ -155,12 +155,80 @@ pub(crate) struct Capture {
     /// `R_p²`: the earlier runs that pass within `R_p` of vertex `f` move the tracer of `F_f`
     /// in the full field.
     rp2: f64,
-    /// `R_safe`: the far-field map of a run is one-to-one where both its ends are at least
-    /// this far from the tracer (length; module docs).
-    r_safe: f64,
+    /// The radii within which the far-field map of a run is not used (module docs).
+    valid: ValidRadii,
     /// A start farther than this from the axis of a run cannot end it within reach (length):
     /// [`Reach`]'s bound as a distance.
     rho_reach: f64,
+}
+
+/// `ρ(s)`: where both ends of a run of length `s` are at least `ρ` from the tracer, its
+/// far-field map `y ↦ y + (κ/V) Δ(X − y)` is one-to-one and its inverse is the limit of the
+/// fixed-point iteration `z ← y' − (κ/V) Δ(X − z)` from `z = y'`.
+///
+/// Proof: there `|Δ (κ/V)| ≤ δ = 2|κ/V| (1/ρ + 1/max(ρ, s/2))` (`|A_k(r)| ≤ 2/r`, and the
+/// farther end is at least `s/2` away), so two points with the same image are within `2δ` of
+/// each other and every point between them is within `δ` of one of them, hence at least
+/// `c = ρ − δ` from both ends, with `r₁ + r₂ ≥ s`. There the map's displacement is Lipschitz
+/// with `L ≤ 3|κ/V| (1/c² + 1/max(c, s − c)²)` (`‖∇A_k(r)‖ ≤ 3/r²`); `L ≤ 0.8 < 1` makes the
+/// two points one. The iteration from `y'` stays within `δ` of the preimage and contracts by
+/// `L`. `ρ(s)` decreases with `s`; it is tabulated on a geometric grid and looked up at the
+/// grid point below `s` (a larger, still valid, radius).
+#[derive(Debug, Clone, Copy)]
+struct ValidRadii {
+    /// `ρ(s_k)`, `s_k = S_MIN · 2^{k/8}`; `ρ(0)` for `s < S_MIN`.
+    table: [f64; VALID_GRID],
+    at_zero: f64,
+}
+
+/// Grid of [`ValidRadii`]: `S_MIN · 2^{k/8}` for `k < VALID_GRID` (lengths in units of `|κ/V|^½`
+/// would do; the grid is absolute, from `1e-3` to beyond `10⁸` length units).
+const VALID_GRID: usize = 300;
+const S_MIN: f64 = 1e-3;
+
+impl ValidRadii {
+    fn new(kv: f64) -> ValidRadii {
+        let k = kv.abs();
+        let ok = |rho: f64, s: f64| {
+            let delta = 2.0 * k * (1.0 / rho + 1.0 / rho.max(0.5 * s));
+            let c = rho - delta;
+            c > 0.0 && 3.0 * k * (1.0 / (c * c) + 1.0 / (c.max(s - c)).powi(2)) <= 0.8
+        };
+        let solve = |s: f64| {
+            // `ok` is monotone in ρ: bisection between a failing and a passing radius.
+            let (mut lo, mut hi) = (0.0, 10.0 * (1.0 + k.sqrt()));
+            while !ok(hi, s) {
+                hi *= 2.0;
+            }
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                if ok(mid, s) {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            hi
+        };
+        let mut table = [0.0; VALID_GRID];
+        for (i, t) in table.iter_mut().enumerate() {
+            *t = solve(S_MIN * (i as f64 / 8.0).exp2());
+        }
+        ValidRadii {
+            table,
+            at_zero: solve(0.0),
+        }
+    }
+
+    /// The radius for a run of length `s` (length).
+    #[inline]
+    fn radius(&self, s: f64) -> f64 {
+        if !(s >= S_MIN) {
+            return self.at_zero;
+        }
+        let i = (8.0 * (s / S_MIN).log2()).floor() as usize;
+        self.table[i.min(VALID_GRID - 1)]
+    }
 }
 
 /// Fixed-point iterations allowed to invert a far-field map (the contraction factor is at
@@ -196,9 +264,6 @@ impl Capture {
         let rp = near_radius.max(0.0) + outer;
         let reach = Reach::new(sq, outer);
         let kv = sq.kappa() / sq.speed;
-        // Smallest R with 6|κ/V|/(R − 4|κ/V|/R)² ≤ 0.8 (module docs).
-        let u = (6.0 * kv.abs() / 0.8).sqrt();
-        let r_safe = 0.5 * (u + (u * u + 16.0 * kv.abs()).sqrt());
         Some(Capture {
             w_cap: w.capture,
             w_shell: if shell.is_some() { w.shell } else { 0.0 },
@@ -210,7 +275,7 @@ impl Capture {
             tol,
             a2: sq.radius * sq.radius,
             rp2: rp * rp,
-            r_safe,
+            valid: ValidRadii::new(kv),
             rho_reach: reach.axis_distance_bound(),
         })
     }
@@ -227,11 +292,12 @@ impl Capture {
         segment_min_dist_sq(&(c.x[i] - c.x[f]), &c.k[i], c.s[i]) < self.rp2
     }
 
-    /// Whether the far-field map of run `i` is valid (one-to-one) at the tracer `y`: both ends
-    /// at least `R_safe` away.
+    /// Whether the far-field map of run `i` is valid (one-to-one, and its inverse found by
+    /// iteration) at the tracer `y`: both ends at least `ρ(s_i)` away ([`ValidRadii`]).
     #[inline]
     fn far_valid(&self, c: &ChainBuf, i: usize, y: &Vector3<f64>) -> bool {
-        let r2 = self.r_safe * self.r_safe;
+        let r = self.valid.radius(c.s[i]);
+        let r2 = r * r;
         (c.x[i] - y).norm_squared() >= r2 && (c.x[i + 1] - y).norm_squared() >= r2
     }
 
