@@ -314,14 +314,22 @@ pub fn estimate_scene(scene: &Scene) -> WorkEstimate {
 /// 6.2e4 chains of 16 runs a second on 2 cores at β = 2, λ = 100 a).
 pub const SPLIT_RUN_WEIGHT: f64 = 20.0;
 
+/// A chain of the split costs `1 + SPLIT_CAPTURE_COST·(w_c + w_s)` times one of the natural-rate
+/// estimator with capture weights `w_c`, `w_s` (each capture draw brings its rides, their
+/// inverse runs and the near runs around them; measured at β = 1–3, λ = 30–1000 a: 1.9× at
+/// w = 0.1, 5.2× at 0.5, 8.1× at 0.9).
+pub const SPLIT_CAPTURE_COST: f64 = 8.0;
+
 /// Work of the entrainment–reorientation split: `points` points of `cfg`'s chains (each
-/// `chain_runs(split_lags)` runs, weighted [`SPLIT_RUN_WEIGHT`]).
+/// `chain_runs(split_lags)` runs, weighted [`SPLIT_RUN_WEIGHT`] and the capture cost).
 pub fn estimate_split(cfg: &crate::estimate::split::SplitConfig, points: usize) -> WorkEstimate {
     let chains = drr_samples(&cfg.base) * points as f64;
     let runs = chain_runs(crate::estimate::split::split_lags(&cfg.base)) as f64;
+    let w = crate::estimate::split::capture_weights(cfg);
+    let capture = 1.0 + SPLIT_CAPTURE_COST * (w.capture + w.shell);
     WorkEstimate {
         samples: chains,
-        sampled_runs: chains * runs * SPLIT_RUN_WEIGHT,
+        sampled_runs: chains * runs * SPLIT_RUN_WEIGHT * capture,
         drr_points: points as f64,
         ..WorkEstimate::default()
     }

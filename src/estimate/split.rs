@@ -48,7 +48,9 @@ use super::drr::{
 };
 use crate::domain::{segment_min_dist_sq, Domain};
 use crate::kernel::far_field::run_displacement;
-use crate::kernel::near_field::{drift_integrals, moving_tracer_displacement, off_surface};
+use crate::kernel::near_field::{
+    drift_integrals, moving_tracer_displacement, off_surface, ClosedRegion,
+};
 use crate::kernel::squirmer::Squirmer;
 use crate::rng::{stream, Purpose};
 use crate::scene::DrrStop;
@@ -470,6 +472,19 @@ pub fn split_lags(base: &DrrConfig) -> u32 {
 /// The fewest lags of `chain = auto` in the split (see [`split_lags`]).
 pub const SPLIT_MIN_LAGS: u32 = 8;
 
+/// With `rel_error`, the split does not stop before this many rides (runs that start with the
+/// tracer in the closed region, `trapped_runs`) have been sampled, when the swimmer has one:
+/// the rides carry most of `D_total` at long runs, and a standard error computed before any is
+/// seen says nothing about them (at capture weight 0, β = −1, λ = 300 a once stopped at
+/// 5.33 ± 0.02 against 26 ± 8). With the capture components they come within the first
+/// round.
+pub const SPLIT_MIN_RIDES: u64 = 100;
+
+/// Blocks of the first round with `rel_error` (then doubling the total): two, one per core,
+/// since the capture components reach 1% at β = 2, λ = 100 a within one block; a stop also
+/// waits for [`SPLIT_MIN_RIDES`].
+pub const SPLIT_FIRST_ROUND: u64 = 2;
+
 /// Run the split.
 ///
 /// # Errors
@@ -528,6 +543,11 @@ pub fn estimate_split(cfg: &SplitConfig) -> Result<SplitResult, DrrError> {
         }
         acc
     };
+    let min_rides = if ClosedRegion::new(&sq).is_some() {
+        SPLIT_MIN_RIDES
+    } else {
+        0
+    };
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(base.threads)
         .build()
@@ -544,14 +564,17 @@ pub fn estimate_split(cfg: &SplitConfig) -> Result<SplitResult, DrrError> {
             let max_blocks = max_samples.div_ceil(BLOCK).max(1);
             let total = max_samples.max(BLOCK * max_blocks);
             let mut acc = SplitTally::default();
-            let (mut done, mut round) = (0u64, 8u64);
+            let (mut done, mut round) = (0u64, SPLIT_FIRST_ROUND);
             while done < max_blocks {
                 let count = round.min(max_blocks - done);
                 acc.merge(&blocks(done, count, total));
                 done += count;
                 let (mm, se) = (acc.long.x.mean(), acc.long.x.stderr());
+                // Rides carry most of D_total where they exist, and their error is only seen
+                // once some have been sampled (SPLIT_MIN_RIDES).
+                let rides_seen = acc.trapped >= min_rides;
                 if crate::interrupt::requested()
-                    || (mm != 0.0 && se.is_finite() && se <= target * mm.abs())
+                    || (mm != 0.0 && se.is_finite() && se <= target * mm.abs() && rides_seen)
                 {
                     break;
                 }
@@ -563,11 +586,9 @@ pub fn estimate_split(cfg: &SplitConfig) -> Result<SplitResult, DrrError> {
     Ok(finish(cfg, &sq, lags, tally, start.elapsed().as_secs_f64()))
 }
 
-/// The capture weights of `cfg`'s point (its choice resolved for its `β` and `λ`).
+/// The capture weights of `cfg`'s point (its choice resolved for its swimmer and run law).
 pub fn capture_weights(cfg: &SplitConfig) -> CaptureWeights {
-    let b = &cfg.base;
-    cfg.capture
-        .weights(b.swimmer.beta, b.run_law.mean() / b.swimmer.radius)
+    cfg.capture.weights(&cfg.base.swimmer, &cfg.base.run_law)
 }
 
 fn finish(cfg: &SplitConfig, sq: &Squirmer, lags: u32, t: SplitTally, wall_s: f64) -> SplitResult {

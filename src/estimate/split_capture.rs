@@ -46,6 +46,7 @@ use crate::kernel::near_field::{
     moving_tracer_displacement, start_for_end, ClosedRegion, NearRun, Reach, SeparatrixShell,
 };
 use crate::kernel::squirmer::Squirmer;
+use crate::swimmer::{RunLaw, SwimmerParams};
 
 /// The capture components' weights in the split's proposal (fractions of all samples).
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -70,17 +71,33 @@ impl CaptureWeights {
     /// every chain that contributes can be drawn.
     pub const MAX_TOTAL: f64 = 0.9;
 
-    /// The defaults for dipole strength `beta` and mean run length `lambda` (in units of the
-    /// swimmer radius): none without a closed region (`|β| ≤ 3/4`), otherwise the weights of
-    /// the least variance per unit of work measured over `|β| ∈ {1, 2, 3}` and `λ ∈ [3, 1000] a`
-    /// (`docs/split.md`).
-    pub fn default_for(beta: f64, lambda: f64) -> CaptureWeights {
-        if beta.abs() <= 0.75 || !lambda.is_finite() {
+    /// The defaults for the swimmer `sw` and the run law `law`: none without a closed region
+    /// (`|β| ≤ 3/4`), otherwise `w_c = clamp(r², 0.05, 0.9)`, no shell, where
+    /// `r = R/(R + D_rr)` estimates the rides' share of `D_total` from their expected term
+    /// `R = 1.25 V_c ⟨s²⟩/(6 ⟨s⟩ a⁴)` (the rides' `V_c λ/6`, plus the quarter that the
+    /// re-captures add) and `D_rr = (4π/3) β²`. The rule follows the least variance per unit of
+    /// work measured over `|β| ∈ {1, 2, 3}`, `λ ∈ [3, 1000] a` and `w_c ∈ [0.05, 0.9]`
+    /// (`docs/split.md`); near the optimum the efficiency changes slowly with `w_c`.
+    pub fn default_for(sw: &SwimmerParams, law: &RunLaw) -> CaptureWeights {
+        let sq = Squirmer::new(sw);
+        let Some(region) = ClosedRegion::new(&sq) else {
+            return CaptureWeights::OFF;
+        };
+        // ⟨s²⟩/⟨s⟩: λ for fixed runs, 2λ for exponential ones.
+        let lambda = match *law {
+            RunLaw::Fixed(l) => l,
+            RunLaw::Exponential(l) => 2.0 * l,
+            RunLaw::Infinite => return CaptureWeights::OFF,
+        };
+        let a = sw.radius;
+        let rides = 1.25 * region.volume() * lambda / (6.0 * a.powi(4));
+        let d_rr = 4.0 * std::f64::consts::PI / 3.0 * sw.beta * sw.beta;
+        let r = rides / (rides + d_rr);
+        if !r.is_finite() {
             return CaptureWeights::OFF;
         }
-        let capture = if lambda < 10.0 { 0.1 } else { 0.3 };
         CaptureWeights {
-            capture,
+            capture: (r * r).clamp(0.05, CaptureWeights::MAX_TOTAL),
             shell: 0.0,
             shell_width: 0.1,
         }
@@ -95,17 +112,17 @@ impl CaptureWeights {
 /// How the split chooses its capture weights.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum CaptureChoice {
-    /// [`CaptureWeights::default_for`] the point's `β` and `λ`.
+    /// [`CaptureWeights::default_for`] the point's swimmer and run law.
     Auto,
     /// These weights.
     Weights(CaptureWeights),
 }
 
 impl CaptureChoice {
-    /// The weights for dipole strength `beta` and mean run length `lambda` (units of `a`).
-    pub fn weights(&self, beta: f64, lambda: f64) -> CaptureWeights {
+    /// The weights for the swimmer `sw` and the run law `law`.
+    pub fn weights(&self, sw: &SwimmerParams, law: &RunLaw) -> CaptureWeights {
         match self {
-            CaptureChoice::Auto => CaptureWeights::default_for(beta, lambda),
+            CaptureChoice::Auto => CaptureWeights::default_for(sw, law),
             CaptureChoice::Weights(w) => *w,
         }
     }
