@@ -17,8 +17,7 @@ use std::hint::black_box;
 use stir::domain::Domain;
 use stir::estimate::drr::DrrConfig;
 use stir::estimate::split::{
-    entrainment, estimate_split, CaptureChoice, CaptureWeights, EntrainmentSettings,
-    SplitConfig,
+    entrainment, estimate_split, CaptureChoice, CaptureWeights, EntrainmentSettings, SplitConfig,
 };
 use stir::kernel::near_field::{start_for_end, ClosedRegion, SeparatrixShell, DEFAULT_TOLERANCE};
 use stir::kernel::squirmer::Squirmer;

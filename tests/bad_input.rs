@@ -153,3 +153,45 @@ fn bad_drr_flags_fail_with_the_flag_named() {
     }
     assert!(fails.is_empty(), "{}", fails.join("\n"));
 }
+
+/// Bad `stir split` capture flags: exit code 2 before any work, one `error: ` line naming the
+/// flag, the value and the allowed range.
+#[test]
+fn bad_split_capture_flags_fail_with_the_flag_named() {
+    let cases: &[(&[&str], &[&str])] = &[
+        (&["--capture", "1.5"], &["--capture", "1.5", "[0, 0.9]"]),
+        (&["--capture", "-0.1"], &["--capture", "-0.1", "[0, 0.9]"]),
+        (&["--capture", "nan"], &["--capture", "NaN", "[0, 0.9]"]),
+        (&["--shell", "0.95"], &["--shell", "0.95", "[0, 0.9]"]),
+        (
+            &["--capture", "0.5", "--shell", "0.5"],
+            &["--shell", "0.5", "0.9 minus --capture"],
+        ),
+        (&["--shell-width", "1"], &["--shell-width", "1", "(0, 1)"]),
+    ];
+    let mut fails = Vec::new();
+    for (args, expects) in cases {
+        let out = Command::new(env!("CARGO_BIN_EXE_stir"))
+            .args(["split", "--beta", "2", "--samples", "10"])
+            .args(*args)
+            .output()
+            .expect("the stir binary runs");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        let mut fail = |what: &str| fails.push(format!("{args:?}: {what}\n  stderr: {stderr:?}"));
+        if out.status.code() != Some(2) {
+            fail(&format!("exit code {:?}, expected 2", out.status.code()));
+        }
+        if stderr.contains("panicked") || !stderr.starts_with("error: ") {
+            fail("no clean `error: ` line");
+        }
+        if !out.stdout.is_empty() {
+            fail("wrote to stdout");
+        }
+        for e in *expects {
+            if !stderr.contains(e) {
+                fail(&format!("missing expected fragment {e:?}"));
+            }
+        }
+    }
+    assert!(fails.is_empty(), "{}", fails.join("\n"));
+}

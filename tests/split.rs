@@ -222,7 +222,9 @@ fn agree(a: &Estimate, b: &Estimate, k: f64) -> bool {
 /// first case are also compared with each other.
 #[test]
 fn capture_components_leave_the_estimate_unchanged() {
-    let cases: [(f64, RunLaw, u64, &[(f64, f64)], u64); 3] = [
+    // (β, run law, seed, the mixtures' (w_c, w_s), their chains)
+    type Case = (f64, RunLaw, u64, &'static [(f64, f64)], u64);
+    let cases: [Case; 3] = [
         (
             2.0,
             RunLaw::Fixed(10.0),
@@ -306,5 +308,84 @@ fn plus_and_minus_beta_give_the_same_split() {
             );
             assert!(p.d_total.stderr < 0.03 * p.d_total.value, "resolving power");
         }
+    }
+}
+
+/// The relative-error stop waits for the rides: at β = −1, λ = 300 a the natural-rate
+/// estimator once stopped at 5.33 ± 0.02 (no ride seen) against 26 ± 8. With capture weights
+/// 0 and a cap of 6 blocks it now runs to the cap rather than stop before
+/// `SPLIT_MIN_RIDES` rides; with the default capture components it stops in its first round,
+/// with thousands of rides, and agrees with a fixed budget.
+#[test]
+fn the_rel_error_stop_waits_for_the_rides() {
+    use stir::estimate::drr::BLOCK;
+    use stir::estimate::split::SPLIT_MIN_RIDES;
+    let rel = |w, max_blocks: u64| {
+        let mut cfg = with_capture(config(-1.0, RunLaw::Fixed(300.0), 1, 5.0, 31), w);
+        cfg.base.stop = DrrStop::RelError {
+            target: 0.02,
+            max_samples: max_blocks * BLOCK,
+        };
+        split(&cfg)
+    };
+    let natural = rel(weights(0.0, 0.0), 6);
+    println!(
+        "natural: {} ± {} after {} chains, {} rides",
+        natural.d_total.value, natural.d_total.stderr, natural.samples, natural.trapped_runs
+    );
+    assert!(natural.trapped_runs >= SPLIT_MIN_RIDES || natural.samples == 6 * BLOCK);
+    let captured = rel(None, 1000);
+    let fixed = split(&config(-1.0, RunLaw::Fixed(300.0), 65_536, 5.0, 32));
+    println!(
+        "capture: {} ± {} after {} chains, {} rides; fixed budget {} ± {}",
+        captured.d_total.value,
+        captured.d_total.stderr,
+        captured.samples,
+        captured.trapped_runs,
+        fixed.d_total.value,
+        fixed.d_total.stderr
+    );
+    assert!(captured.trapped_runs >= SPLIT_MIN_RIDES);
+    assert!(captured.d_total.stderr <= 0.02 * captured.d_total.value);
+    assert!(agree(&captured.d_total, &fixed.d_total, 4.0));
+}
+
+/// An exact value through the capture machinery: by stationarity (the tracer stays uniformly
+/// distributed, the flow being incompressible) each run starts with the tracer in its closed
+/// region for a volume `V_c` of starts, and a ride over `s` moves it by `s k + (r_end − r_start)`
+/// with `r_start, r_end ∈ C` and `∫_C (r_end − r_start) = 0` (the ride maps C onto itself,
+/// preserving volume). So the rides' term of `D_total` is `V_c ⟨s²⟩ (1 + ε) / (6 ⟨s⟩ a⁴)` with
+/// `0 ≤ ε ≤ (2 x_s)²/⟨s²⟩` (`x_s` the region's outer radius). The far field of the earlier runs
+/// is volume-preserving only to first order in `κ/V`; the test allows `1e-3` for that, a
+/// twentieth of its `4σ`. Fixed runs (`⟨s²⟩/⟨s⟩ = λ`) and exponential ones (`2λ`), a pusher
+/// and a puller; the exponential case needs more chains for the same resolving power.
+#[test]
+fn the_rides_term_is_v_c_times_the_run_length_over_six() {
+    use stir::kernel::near_field::ClosedRegion;
+    for (beta, law, ratio, samples, seed) in [
+        (2.0, RunLaw::Fixed(100.0), 100.0, 16_384, 51),
+        (-3.0, RunLaw::Exponential(30.0), 60.0, 32_768, 52),
+    ] {
+        let r = split(&config(beta, law, samples, 5.0, seed));
+        let region = ClosedRegion::new(&Squirmer::new(&SwimmerParams {
+            radius: 1.0,
+            speed: 1.0,
+            beta,
+        }))
+        .unwrap();
+        let unit = region.volume() * ratio / 6.0;
+        let (x, e) = (r.d_ride.value / unit, r.d_ride.stderr / unit);
+        // ⟨s²⟩: λ² for fixed runs, 2λ² = (2λ)²/2 for exponential ones.
+        let second = match law {
+            RunLaw::Fixed(_) => ratio * ratio,
+            _ => ratio * ratio / 2.0,
+        };
+        let eps = (2.0 * region.outer_radius()).powi(2) / second;
+        println!("β {beta} {law:?}: rides / (V_c ⟨s²⟩/6⟨s⟩) = {x:.5} ± {e:.5} (ε ≤ {eps:.1e})");
+        assert!(
+            x - 1.0 > -4.0 * e - 1e-3 && x - 1.0 < 4.0 * e + eps + 1e-3,
+            "{x} ± {e}"
+        );
+        assert!(e < 0.02, "resolving power");
     }
 }

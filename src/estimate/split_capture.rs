@@ -1,40 +1,53 @@
 //! The split's capture components: chains whose tracer starts a run of the chain inside that
 //! run's region of closed streamlines (it rides the whole run) or in a shell around the
-//! separatrix (it lingers at the stagnation points), drawn on purpose and weighted exactly.
+//! separatrix, drawn on purpose and weighted exactly.
 //!
-//! # The components
-//! Component `(C, j)` of weight `w_c/M` (`M` runs in the chain, `j` uniform) places the chain so
-//! that `Φ_j`, a point fixed by the chain's geometry, is uniform in the closed region `C(k_j)`
-//! of run `j` ([`ClosedRegion`]); `(S, j)` of weight `w_s/M` makes it uniform in the separatrix
-//! shell `S(k_j)` ([`SeparatrixShell`]). `Φ_j` is where run `j` finds the tracer if only run
-//! `j − 1` has moved it:
-//! - `Φ_0 = −x_0`, the tracer (at the origin) relative to the swimmer's start `x_0`: exactly
-//!   where run 0 finds it;
-//! - for `j ≥ 1`, the end of run `j − 1`, relative to the swimmer, for a tracer that starts that
-//!   run at the origin and moves in the full field ([`end_for_start`]). The draw inverts this one
-//!   run ([`start_for_end`], by time reversal): the end is drawn in the set, the start follows,
-//!   and the chain is laid out from vertex `j − 1`.
+//! # The integration variable and the components
+//! The split integrates over the chain's position relative to the tracer (the tracer starts at
+//! the origin, the chain's shape — directions and lengths — is drawn first), so a component is
+//! any density in that position, given the shape. Component `(C, j)` (weight `w_c/M`, `M` runs,
+//! `j` uniform) makes `Φ_j`, a point computed from the chain, uniform in the closed region
+//! `C(k_j)` of run `j` ([`ClosedRegion`]); `(S, j)` (weight `w_s/M`) in the shell `S(k_j)`
+//! ([`SeparatrixShell`]). `Φ_j` is meant to be where run `j` finds the estimator's tracer:
 //!
-//! The estimator's tracer is moved by runs `0 … j − 2` as well (a few hundredths of `a` at
-//! `λ = 100 a`, mostly by the far field), so it is not exactly at `Φ_j`; that costs variance
-//! (a ride that the components did not aim at carries the natural-rate weight), never bias:
-//! the components are densities in the chain's position, whatever the estimator does with it.
+//! - **A fresh capture** (`Φ_j` not in `C(k_{j−1})`): `Φ_j = F_j(x)`, the tracer moved from the
+//!   origin by runs `0 … j − 1`: run `j − 1` and every earlier run whose path passes within
+//!   `R_p = R_near + ` (the sets' outer radius) of vertex `j` in the full field
+//!   ([`moving_tracer_displacement`]), the others by the far field, as the estimator moves it
+//!   (`(κ/V) Δ(X_i − y)` at the tracer's current `y`). Which runs are full-field is a property of
+//!   the shape, so `F_j` is one map; when the estimator makes the same choices (the usual case)
+//!   `F_j` is the estimator's own tracer, and its integrations are reused.
+//! - **A re-capture** (`Φ_j` in `C(k_{j−1})`, i.e. at the end of a ride of run `j − 1`, which a
+//!   tracer cannot enter during a run): the rides back to the fresh capture `f` that began them,
+//!   `Φ_j = R_{j−1} ∘ … ∘ R_f ∘ F_f(x)` with `R_i` the full-field ride of run `i`. So a chain
+//!   of `N` rides counts in `N` components and its weight falls as its integrand grows.
+//!
+//! A draw picks the set's point and inverts: the rides back by time reversal
+//! ([`start_for_end`]), then `F_f`: run `f − 1` and the full-field runs by time reversal, the
+//! far-field maps by fixed-point iteration.
 //!
 //! # The density at every sample
 //! Multiple importance sampling with the balance heuristic needs the whole mixture's density
-//! at every sample: `q_cap = Σ_j [ (w_c/M) 1_C(Φ_j)/V_c + (w_s/M) 1_S(Φ_j)/V_S ]`. The full-field
-//! map of run `j − 1` is volume-preserving (the flow is incompressible; to the integrator's
-//! tolerance), so the draw's density in the chain's position is `1/V_c` (`1/V_S`) on the
-//! preimage of the set. `Φ_j` costs one near-field integration, needed only when it can fall in
-//! a set: [`Reach`] rules out, exactly, every start whose stream function is too low to end
-//! within the sets' outer radius (most samples); `Φ_1` of a run 0 that the estimator integrated
-//! from the origin anyway is that run's result.
+//! at every sample: `q_cap = Σ_j [ (w_c/M) J_j 1_C(Φ_j)/V_c + (w_s/M) J_j 1_S(Φ_j)/V_S ]`, with
+//! `Φ_j` as above, counted once for each fresh capture and the rides that follow it. The
+//! full-field maps preserve volume (the flow is incompressible, to the integrator's
+//! tolerance); a far-field map `y ↦ y + (κ/V) Δ(X_i − y)` has the Jacobian
+//! `det(I − (κ/V) ∇Δ)` ([`run_displacement_gradient`]), so `J_j` is the product of those along
+//! `F_f`. A far-field map is used only where it is one-to-one and its inverse converges
+//! ([`ValidRadii`]); elsewhere `F_f` is undefined (the component does not reach there) and a
+//! draw that would need it counts as a zero sample, so the draws' density is exactly the one
+//! evaluated. `F_f` costs one integration of run `f − 1` at most, needed only when its end can
+//! lie in a set: [`Reach`] rules out, exactly, the starts whose stream function is too low
+//! (with a rigorous bound on how far the far field can have moved the tracer), most samples.
 //!
 //! # Precision
-//! `V_c` and `V_S` are closed forms (exact to rounding). The map and its inverse agree to the
-//! integrator's tolerance (`1e-8` by default), so a drawn end moves by `~1e-8 a` when the
-//! density recomputes it: the share of draws that can change their membership that way is
-//! `~1e-8 a × area/volume`, far below any statistical error.
+//! `V_c` and `V_S` are closed forms (exact to rounding). The maps and their inverses agree to
+//! the integrator's tolerance (`1e-8` by default) and the fixed-point inverses to rounding, so
+//! a drawn point moves by `~1e-8 a` when the density recomputes it: the share of draws whose
+//! membership can change that way is `~1e-8 a × area/volume`, far below any statistical error.
+//! A chain that the components do not reach (a mismatch between the shape's choice of
+//! full-field runs and the estimator's, a far-field map outside its valid region) keeps its
+//! natural-rate weight: variance, never bias.
 
 use nalgebra::{Matrix3, Vector3};
 use rand::Rng;
@@ -240,7 +253,7 @@ impl ValidRadii {
     /// The radius for a run of length `s` (length).
     #[inline]
     fn radius(&self, s: f64) -> f64 {
-        if !(s >= S_MIN) {
+        if s.is_nan() || s < S_MIN {
             return self.at_zero;
         }
         let i = (8.0 * (s / S_MIN).log2()).floor() as usize;

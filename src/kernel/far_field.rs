@@ -104,7 +104,7 @@ pub fn a_k(p: &Vector3<f64>, k: &Vector3<f64>) -> Vector3<f64> {
 /// is at most `3/|p|²` (the antisymmetric part has norm `sin θ`, the symmetric one `2|cos θ|`).
 pub fn a_k_gradient(p: &Vector3<f64>, k: &Vector3<f64>) -> Matrix3<f64> {
     let r2 = p.norm_squared();
-    if !(r2 >= R_ZERO * R_ZERO) || !r2.is_finite() {
+    if !r2.is_finite() || r2 < R_ZERO * R_ZERO {
         return Matrix3::zeros();
     }
     let u = p / r2.sqrt();

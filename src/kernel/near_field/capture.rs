@@ -322,7 +322,7 @@ impl Reach {
     pub fn may_end_within(&self, r: &Vector3<f64>, k: &Vector3<f64>) -> bool {
         let (z, rho) = axial(r, k);
         let psi = self.flow.psi(rho / self.a, z / self.a);
-        !(psi < self.psi_floor)
+        psi.is_nan() || psi >= self.psi_floor
     }
 }
 
