@@ -107,9 +107,13 @@ pub struct RelError {
     pub target: f64,
     /// Most units.
     pub max_units: u64,
+    /// Units in the first round ([`FIRST_ROUND`] unless an estimator knows better); each later
+    /// round doubles the total.
+    pub first_round: u64,
 }
 
-/// Units in the first round of [`Driver::rounds`]; each later round doubles the total.
+/// Units in the first round of [`Driver::rounds`] by default; each later round doubles the
+/// total.
 pub const FIRST_ROUND: u64 = 8;
 
 /// One unit run by [`Driver::run`].
@@ -321,9 +325,11 @@ impl<'a, S: Send + Sync + Clone> Driver<'a, S> {
         acc
     }
 
-    /// Units `first..first + stop.max_units` in rounds of [`FIRST_ROUND`], then rounds that
-    /// double the total, until `error(sums)` = `(mean, standard error)` of the merged sums
-    /// meets `stop.target` (relative), the units run out, or the run is halted. Each round is
+    /// Units `first..first + stop.max_units` in a first round of `stop.first_round`, then
+    /// rounds that double the total, until `error(sums)` = `Some((mean, standard error))` of
+    /// the merged sums meets `stop.target` (relative), the units run out, or the run is halted.
+    /// `error` returns `None` while the sums cannot judge their own error yet (the split's
+    /// rides before enough are seen): the rounds go on. Each round is
     /// [`Driver::fold`]ed from `init` and merged into the total, in order: the rounds depend
     /// only on the results, never on the thread count, and are replayed exactly from resumed
     /// units.
@@ -331,25 +337,30 @@ impl<'a, S: Send + Sync + Clone> Driver<'a, S> {
     where
         S: Sums,
         F: Fn(u64) -> S + Sync,
-        E: Fn(&S) -> (f64, f64),
+        E: Fn(&S) -> Option<(f64, f64)>,
     {
         let max = stop.max_units;
         let mut acc = init.clone();
-        let (mut done, mut round) = (0u64, FIRST_ROUND);
+        let (mut done, mut round) = (0u64, stop.first_round.max(1));
         while done < max {
             let count = round.min(max - done);
             let start = first + done;
             acc.merge(&self.fold(start..start + count, init.clone(), &unit));
             done += count;
-            let (m, se) = error(&acc);
-            if self.halted() || (m != 0.0 && se.is_finite() && se <= stop.target * m.abs()) {
+            if self.halted() {
                 break;
             }
-            self.progress.note(format!(
-                "rel. error {} (target {})",
-                crate::numfmt::sig(se / m.abs(), 2),
-                crate::numfmt::sig(stop.target, 2)
-            ));
+            match error(&acc) {
+                Some((m, se)) if m != 0.0 && se.is_finite() && se <= stop.target * m.abs() => {
+                    break;
+                }
+                Some((m, se)) => self.progress.note(format!(
+                    "rel. error {} (target {})",
+                    crate::numfmt::sig(se / m.abs(), 2),
+                    crate::numfmt::sig(stop.target, 2)
+                )),
+                None => self.progress.note("waiting for rare events".to_string()),
+            }
             round = done.min(max - done).max(1);
             let want = self.ran() + round;
             if want > self.expected.load(Ordering::Relaxed) {
@@ -393,13 +404,14 @@ mod tests {
         let stop = RelError {
             target: 1.0 / 40.0,
             max_units: 1000,
+            first_round: FIRST_ROUND,
         };
         let s = d.rounds(
             0,
             stop,
             Sum::default(),
             |u| Sum(vec![u]),
-            |s| (1.0, 1.0 / s.0.len() as f64),
+            |s| Some((1.0, 1.0 / s.0.len() as f64)),
         );
         // 8, 16, 32, 64 units: 1/32 > 1/40 ≥ 1/64.
         assert_eq!(s.0, (0..64).collect::<Vec<_>>());

@@ -351,10 +351,11 @@ pub fn estimate_drr_on(cfg: &DrrConfig, driver: &Driver<BlockTally>, first: u64)
             driver::RelError {
                 target,
                 max_units: blocks,
+                first_round: driver::FIRST_ROUND,
             },
             BlockTally::default(),
             unit,
-            |t| (t.pair.x.mean(), t.pair.x.stderr()),
+            |t| Some((t.pair.x.mean(), t.pair.x.stderr())),
         ),
     };
     finish(cfg, lags, tally, start.elapsed().as_secs_f64())

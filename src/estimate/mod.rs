@@ -13,3 +13,4 @@ mod pdf_sample;
 pub(crate) mod proposal;
 pub mod scan;
 pub mod split;
+pub mod split_capture;

@@ -102,12 +102,18 @@ pub fn split_header(
     if let Some(c) = configs.first() {
         shardable(&c.stop, opts)?;
     }
+    // The capture weights are the one setting of a split that no scene key holds: chosen by
+    // flags, they are the header's params (the defaults leave it empty).
+    let params = match configs.first().map(|c| c.capture) {
+        Some(c @ split::CaptureChoice::Weights(_)) => serde_json::to_string(&c).unwrap_or_default(),
+        _ => String::new(),
+    };
     header_for(
         scene,
         opts,
         SPLIT_BLOCK,
         configs.len() as u64 * per,
-        String::new(),
+        params,
     )
 }
 
