@@ -16,12 +16,12 @@ use criterion::{criterion_group, criterion_main, Criterion, Throughput};
 use std::hint::black_box;
 use stir::domain::Domain;
 use stir::driver::Exec;
-use stir::model::Model;
 use stir::estimate::split::{
     entrainment, estimate_split, CaptureChoice, CaptureWeights, EntrainmentSettings, SplitConfig,
 };
 use stir::kernel::near_field::{start_for_end, ClosedRegion, SeparatrixShell, DEFAULT_TOLERANCE};
 use stir::kernel::squirmer::Squirmer;
+use stir::model::Model;
 use stir::rng::{stream, Purpose};
 use stir::scene::{ChainLength, DrrStop};
 use stir::swimmer::{unit_vector, RunLaw, SwimmerParams, TumbleLaw};

@@ -4,25 +4,27 @@
 //! squirmers), in open space and in confined boxes, after Pushkin & Yeomans, *Stirring by
 //! swimmers in confined microenvironments*.
 //!
-//! Layers, bottom to top: a module uses only modules listed before it.
+//! Layers, bottom to top: a module uses only modules listed before it (`tests/layers.rs`
+//! checks it).
 //! - [`numfmt`]: numbers as text for files and people; [`rng`], [`stats`]: index-seeded random
-//!   streams; tallies and estimates; [`interrupt`]: the SIGINT/SIGTERM flag; [`progress`]:
-//!   progress reports on standard error.
+//!   streams; tallies and estimates; [`interrupt`]: the SIGINT/SIGTERM flag.
 //! - [`swimmer`]: parameters `(a, V, β)`, run-length laws and tumble laws.
-//! - [`kernel`]: far-field (stresslet) and squirmer velocity fields and their closed-form
-//!   run displacements; quadrature used to check them; [`simd`]: the vector paths.
+//! - [`simd`]: the vector paths; [`kernel`]: far-field (stresslet) and squirmer velocity fields
+//!   and their closed-form run displacements, and quadrature used to check them.
 //! - [`domain`]: unbounded / periodic / antipodal cubes and run folding.
 //! - [`run`]: one run's effect on one tracer in a domain (fold + kernel + closest approach),
 //!   shared by every estimator and engine.
-//! - [`scene`]: TOML → validated [`scene::Scene`]; [`grid`]: log-spaced grids; [`units`]:
-//!   values with physical units and the swimmer units scenes are converted to.
+//! - [`grid`]: log-spaced grids; [`units`]: values with physical units and the swimmer units
+//!   scenes are converted to.
+//! - [`scene`]: TOML → validated [`scene::Scene`].
 //! - [`model`]: the model every method shares, built from a scene.
+//! - [`output`]: atomic CSV/SVG/TOML writers, output sets and plots.
 //! - [`driver`]: units of work indexed by `u64` on a pool, with progress callbacks,
-//!   interrupts, resumed units, shards, a journal of units and relative-error rounds.
+//!   interrupts, resumed units, shards, a journal of units and relative-error rounds;
+//!   [`progress`]: its progress reports on standard error.
 //! - [`tails`]: tail fits of displacement distributions.
 //! - [`estimate`]: the time-free estimators (`D_rr`, sweeps, the split, the displacement
 //!   distribution), on the driver.
-//! - [`output`]: atomic CSV/SVG/TOML writers and plots.
 //! - [`work`]: the work ledger: kinds of work, their weights, the shape of an engine run.
 //! - [`measure`]: the engine's observers, their per-realization sums, statistics and files.
 //! - [`world`]: what both time loops simulate: the plan, swimmers, tracers and pairs, and the

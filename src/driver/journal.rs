@@ -38,7 +38,7 @@ use crate::output::set::fnv1a64;
 /// File name of the journal in an output folder.
 pub const JOURNAL_FILE: &str = "journal.stir";
 /// The first bytes of a journal.
-pub const MAGIC: &[u8; 8] = b"STIRJRN1";
+pub const MAGIC: &[u8; 8] = crate::output::set::JOURNAL_MAGIC;
 /// The format number in [`Header::format`].
 pub const FORMAT: u32 = 2;
 /// Longest frame accepted on reading (a corrupt length must not allocate gigabytes).

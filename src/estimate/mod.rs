@@ -7,6 +7,7 @@
 
 pub mod chain;
 pub mod drr;
+mod drr_units;
 pub mod pdf;
 pub mod pdf_invert;
 mod pdf_sample;

@@ -25,6 +25,7 @@
 pub mod msd;
 mod msd_csv;
 pub mod msd_out;
+mod msd_units;
 pub mod observer;
 pub mod pdf;
 pub mod pdf_out;

@@ -108,13 +108,7 @@ pub fn split_header(
         Some(c @ split::CaptureChoice::Weights(_)) => serde_json::to_string(&c).unwrap_or_default(),
         _ => String::new(),
     };
-    header_for(
-        scene,
-        opts,
-        SPLIT_BLOCK,
-        configs.len() as u64 * per,
-        params,
-    )
+    header_for(scene, opts, SPLIT_BLOCK, configs.len() as u64 * per, params)
 }
 
 /// The journal header of the sweep `sweep` of `base` in `scene` run with `opts` (see

@@ -142,13 +142,17 @@ fn staging_pid(name: &str) -> Option<u32> {
     digits.parse().ok()
 }
 
-/// Whether `path` is a file that starts like a stir journal (`crate::ops::journal::MAGIC`):
-/// journals live in the folder, outside the set.
+/// The first bytes of a stir journal (`crate::driver::journal` writes them): journals live in
+/// an output folder beside its set.
+pub const JOURNAL_MAGIC: &[u8; 8] = b"STIRJRN1";
+
+/// Whether `path` is a file that starts like a stir journal ([`JOURNAL_MAGIC`]): journals live
+/// in the folder, outside the set.
 fn is_journal(path: &Path) -> bool {
     let mut head = [0u8; 8];
     fs::File::open(path)
         .and_then(|mut f| io::Read::read_exact(&mut f, &mut head))
-        .is_ok_and(|()| &head == crate::ops::journal::MAGIC)
+        .is_ok_and(|()| &head == JOURNAL_MAGIC)
 }
 
 /// Whether `dir` is one of the folders that never hold an output set, and which.
