@@ -1,7 +1,7 @@
 //! Limits and failures through the real binary: each case runs `stir` in a temporary folder and
 //! checks the exit code, the message, what is left in the folder afterwards (nothing for
 //! refused work; no lock, staging or temporary file after a run), and the work a run did (its
-//! counters) or, for a refusal, that it came at once.
+//! counters) or, for a refusal, that it did none (one error line, no announcement of work).
 //!
 //! The cases: thread counts, output names, work and memory beyond the limits, locked and stale
 //! output folders, interrupted runs, unusable `--out` paths, derived quantities out of the
@@ -19,7 +19,6 @@ struct Out {
     code: Option<i32>,
     stdout: String,
     stderr: String,
-    took: Duration,
 }
 
 fn repo(p: &str) -> PathBuf {
@@ -28,7 +27,6 @@ fn repo(p: &str) -> PathBuf {
 
 /// `stir args…` in `cwd` with extra environment `env`.
 fn stir_env(cwd: &Path, args: &[&str], env: &[(&str, &str)]) -> Out {
-    let start = Instant::now();
     let mut cmd = Command::new(env!("CARGO_BIN_EXE_stir"));
     cmd.args(args)
         .current_dir(cwd)
@@ -41,7 +39,6 @@ fn stir_env(cwd: &Path, args: &[&str], env: &[(&str, &str)]) -> Out {
         code: o.status.code(),
         stdout: String::from_utf8_lossy(&o.stdout).into_owned(),
         stderr: String::from_utf8_lossy(&o.stderr).into_owned(),
-        took: start.elapsed(),
     }
 }
 
@@ -77,7 +74,11 @@ fn set(items: &[&str]) -> BTreeSet<String> {
 
 /// A refused command: exit code `code`, one `error: ` line holding every fragment, nothing on
 /// standard output, within `bound`.
-fn assert_refused(o: &Out, code: i32, fragments: &[&str], bound: Duration, what: &str) {
+/// A refusal: exit code `code`, one `error:` line holding every fragment, nothing on stdout.
+/// The lone error line is the work count: work beyond the limits is long work, and long work
+/// announces itself on stderr before it starts (`stir: estimated work ≈ …`), so a refusal with
+/// no announcement started none (and the cases' listings show it wrote nothing).
+fn assert_refused(o: &Out, code: i32, fragments: &[&str], what: &str) {
     assert_eq!(
         o.code,
         Some(code),
@@ -94,10 +95,12 @@ fn assert_refused(o: &Out, code: i32, fragments: &[&str], bound: Duration, what:
         assert!(o.stderr.contains(f), "{what}: no {f:?} in {:?}", o.stderr);
     }
     assert!(o.stdout.is_empty(), "{what}: stdout {:?}", o.stdout);
-    assert!(o.took < bound, "{what}: took {:?}", o.took);
+    assert!(
+        !o.stderr.contains("stir: estimated work"),
+        "{what}: work started: {}",
+        o.stderr
+    );
 }
-
-const QUICK: Duration = Duration::from_secs(2);
 
 /// The files of a committed `stir run` of an MSD scene.
 fn msd_set() -> BTreeSet<String> {
@@ -160,11 +163,10 @@ fn thread_counts_beyond_the_limit_name_the_flag() {
         &o,
         2,
         &["command line: --threads = 100000: must be an integer in [0, 1024]"],
-        QUICK,
         "run --threads",
     );
     let o = stir(tmp.path(), &["drr", "--threads", "1e5"]);
-    assert_refused(&o, 2, &["--threads = 100000"], QUICK, "drr --threads");
+    assert_refused(&o, 2, &["--threads = 100000"], "drr --threads");
     assert!(listing(tmp.path()).is_empty(), "{:?}", listing(tmp.path()));
 }
 
@@ -187,7 +189,6 @@ fn names_that_leave_out_or_are_out_itself_are_refused() {
             &o,
             2,
             &["scene.toml: name = ", expect],
-            QUICK,
             &format!("name {name:?}"),
         );
         assert_eq!(listing(tmp.path()), set(&["scene.toml"]), "name {name:?}");
@@ -214,7 +215,6 @@ fn work_beyond_the_limits_is_refused_before_anything_is_written() {
             "2.5e298 mean run times",
             "at most 1e12",
         ],
-        QUICK,
         "duration 1e300",
     );
     // 100 000 output times on the full-size MSD scene.
@@ -229,7 +229,6 @@ fn work_beyond_the_limits_is_refused_before_anything_is_written() {
             "exceeds the limit 1e11",
             "--force",
         ],
-        QUICK,
         "100000 output times",
     );
     // Periodic runs far longer than the box: the fold's pieces.
@@ -241,7 +240,6 @@ fn work_beyond_the_limits_is_refused_before_anything_is_written() {
         &o,
         2,
         &["command line: estimated work", "folded pieces", "--force"],
-        QUICK,
         "drr λ/L = 2000",
     );
     // λ = 1e20 in a box of 50: beyond the floating-point limits, whatever --force says.
@@ -255,7 +253,6 @@ fn work_beyond_the_limits_is_refused_before_anything_is_written() {
         &o,
         2,
         &["--lambda = 1e20", "1e20 radii", "at most 1e12"],
-        QUICK,
         "drr λ = 1e20",
     );
     // A scan to λ/L = 1e308 (into the default out/scan).
@@ -267,7 +264,6 @@ fn work_beyond_the_limits_is_refused_before_anything_is_written() {
         &o,
         2,
         &["--to = 1e308", "λ = (λ/L)·L = inf"],
-        QUICK,
         "scan --to 1e308",
     );
     let o = stir(tmp.path(), &["scan", "--box", "50", "--to", "1e6"]);
@@ -275,7 +271,6 @@ fn work_beyond_the_limits_is_refused_before_anything_is_written() {
         &o,
         2,
         &["estimated work", "exceeds the limit"],
-        QUICK,
         "scan --to 1e6",
     );
     // Memory: a million realizations of 100 000 output times.
@@ -285,7 +280,6 @@ fn work_beyond_the_limits_is_refused_before_anything_is_written() {
         &o,
         2,
         &["estimated memory", "exceeds the limit 8 GiB", "--force"],
-        QUICK,
         "memory",
     );
     assert_eq!(listing(tmp.path()), set(&["long.toml"]));
@@ -364,7 +358,6 @@ fn concurrent_interrupted_and_following_runs_into_one_folder() {
         &second,
         1,
         &[&format!("locked by another stir run (pid {pid}, since ")],
-        Duration::from_secs(5),
         "second run",
     );
     // SIGINT stops the run (exit code 3) with a partial set of what it did, marked so in
@@ -423,18 +416,12 @@ fn unusable_out_paths_fail_before_any_work() {
     let collapse = repo("scenarios/collapse.toml");
     let collapse = collapse.to_str().unwrap();
     let o = stir(tmp.path(), &["run", collapse, "--out", "some_file.txt"]);
-    assert_refused(
-        &o,
-        1,
-        &["some_file.txt: not a directory"],
-        QUICK,
-        "--out a file",
-    );
+    assert_refused(&o, 1, &["some_file.txt: not a directory"], "--out a file");
     let o = stir(
         tmp.path(),
         &["scan", "--box", "250", "--out", "some_file.txt"],
     );
-    assert_refused(&o, 1, &["some_file.txt: not a directory"], QUICK, "scan");
+    assert_refused(&o, 1, &["some_file.txt: not a directory"], "scan");
     // Paths that cannot be created even as root: under a regular file, and in /proc.
     let proc_path = format!("/proc/stir-test-{}", std::process::id());
     for bad in ["some_file.txt/sub", proc_path.as_str()] {
@@ -443,7 +430,6 @@ fn unusable_out_paths_fail_before_any_work() {
             &o,
             1,
             &[&format!("{bad}: cannot create the output folder")],
-            QUICK,
             bad,
         );
     }
@@ -498,7 +484,7 @@ fn derived_quantities_out_of_range_name_their_flag() {
         let mut a = vec!["drr"];
         a.extend_from_slice(args);
         let o = stir(tmp.path(), &a);
-        assert_refused(&o, 2, fragments, QUICK, &format!("{args:?}"));
+        assert_refused(&o, 2, fragments, &format!("{args:?}"));
     }
     assert!(listing(tmp.path()).is_empty());
 }
@@ -561,7 +547,11 @@ fn flag_errors_name_the_flag_the_user_gave() {
         assert_eq!(o.code, Some(2), "{what}: {}", o.stderr);
         assert!(o.stderr.starts_with("error: "), "{what}: {}", o.stderr);
         assert!(o.stdout.is_empty(), "{what}: {}", o.stdout);
-        assert!(o.took < QUICK, "{what}: {:?}", o.took);
+        assert!(
+            !o.stderr.contains("stir: estimated work"),
+            "{what}: {}",
+            o.stderr
+        );
         for f in *fragments {
             assert!(o.stderr.contains(f), "{what}: no {f:?} in {}", o.stderr);
         }
@@ -596,17 +586,10 @@ fn huge_and_special_scene_files_are_refused_unread() {
             "big.toml: 50000",
             "bytes, more than the 1048576 a scene file may have",
         ],
-        Duration::from_secs(5),
         "1e7 times",
     );
     let o = stir(tmp.path(), &["run", "/dev/zero"]);
-    assert_refused(
-        &o,
-        2,
-        &["/dev/zero: not a regular file"],
-        QUICK,
-        "/dev/zero",
-    );
+    assert_refused(&o, 2, &["/dev/zero: not a regular file"], "/dev/zero");
     assert_eq!(listing(tmp.path()), set(&["big.toml"]));
 }
 

@@ -299,6 +299,60 @@ pub struct MsdResult {
     pub counters: Counters,
     /// Things the user should know (e.g. why an error bar is missing).
     pub warnings: Vec<String>,
+    /// When a few trapped rides carry much of the MSD ([`RareEvents::of`]): the note
+    /// `summary.csv` carries in its `rare_events` column (also among the warnings).
+    pub rare_events: Option<RareEvents>,
+}
+
+/// Fewer trapped rides than this carrying more than [`RARE_SHARE`] of the last MSD make the
+/// answer rest on a handful of rare events.
+pub const RARE_RIDES: u64 = 10;
+/// See [`RARE_RIDES`].
+pub const RARE_SHARE: f64 = 0.2;
+
+/// A few trapped rides (tracers carried along a whole run inside a squirmer's closed
+/// streamlines, a jump of about a run length) carrying a large share of the MSD: the engine
+/// sees them at their natural rate, so its estimate and error bar rest on a handful of
+/// events.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RareEvents {
+    /// Trapped rides of whole runs in all realizations (the near field's `rides`).
+    pub rides: u64,
+    /// `Σ |Δ_ride|²` over them (length², from the near field's `ride_sq_milli`) over
+    /// `MSD(t_last)` times its tracer samples: the share of the last MSD the rides carry
+    /// (an estimate: the rides' cross terms with the rest of the motion are left out).
+    pub share: f64,
+}
+
+impl RareEvents {
+    /// The note for `counters` and the last MSD point `last`, when fewer than [`RARE_RIDES`]
+    /// rides carry more than [`RARE_SHARE`] of it.
+    pub fn of(counters: &Counters, last: Option<&MsdPoint>) -> Option<RareEvents> {
+        let rides = counters.get("rides");
+        let sq = counters.get("ride_sq_milli") as f64 * 1e-3;
+        let p = last?;
+        let total = p.msd * p.samples as f64;
+        if rides == 0 || rides >= RARE_RIDES || !(total > 0.0) {
+            return None;
+        }
+        let share = sq / total;
+        (share > RARE_SHARE).then_some(RareEvents { rides, share })
+    }
+
+    /// The note as text: how many rides, their share, and what resolves them.
+    pub fn text(&self) -> String {
+        format!(
+            "rare events: {} trapped ride{} about {:.0}% of the last MSD; the estimate and its \
+             error rest on them (`stir split` samples the rides on purpose)",
+            self.rides,
+            if self.rides == 1 {
+                " carries"
+            } else {
+                "s carry"
+            },
+            100.0 * self.share.min(1.0)
+        )
+    }
 }
 
 /// `n, Σx, Σx²` over realizations of one series (a box mean at each output time).
@@ -448,7 +502,12 @@ impl MsdResult {
                 (channels[e].clone(), f)
             })
             .collect();
+        let rare_events = RareEvents::of(&counters, points.last());
+        if let Some(r) = &rare_events {
+            warnings.push(r.text());
+        }
         MsdResult {
+            rare_events,
             meta,
             realizations: r_count,
             points,

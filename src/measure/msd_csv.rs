@@ -166,7 +166,8 @@ impl MsdResult {
     /// counters (the historical ones in their places, then the others by name), the wall time,
     /// the vector path, with two or more effects each effect's `d_<e>, d_<e>_stderr`, and last
     /// `status` (`complete`, or `partial` for an interrupted run), `realizations_planned` and
-    /// `shard` (`I/N` for `stir run --shard`, else empty).
+    /// `shard` (`I/N` for `stir run --shard`, else empty) and `rare_events` (the note of
+    /// [`super::msd::RareEvents`], else empty).
     pub fn summary_csv(&self) -> io::Result<Vec<u8>> {
         let mut w = csv::Writer::from_writer(Vec::new());
         let f = self.fit.as_ref();
@@ -211,6 +212,11 @@ impl MsdResult {
             .shard
             .map_or(String::new(), |(i, n)| format!("{i}/{n}"));
         cells.push(("shard".into(), shard));
+        let rare = self
+            .rare_events
+            .as_ref()
+            .map_or(String::new(), |r| r.text());
+        cells.push(("rare_events".into(), rare));
         w.write_record(cells.iter().map(|c| c.0.as_str()))?;
         w.write_record(cells.iter().map(|c| c.1.as_str()))?;
         w.into_inner().map_err(|e| e.into_error())

@@ -66,13 +66,19 @@ use crate::world::{
 pub use step::NearFieldStep;
 
 /// Counter names, as written in `summary.csv`.
-pub const COUNTERS: [&str; 4] = [
+pub const COUNTERS: [&str; 6] = [
     // (run, tracer) pairs integrated at run ends (the runs in progress at output times are
     // integrated too, and their steps counted, but not counted here).
     "near_pairs",
     "integrator_steps",
     "trapped_runs",
     "body_contacts",
+    // The trapped rides of whole runs (at run ends; `trapped_runs` also counts the runs in
+    // progress integrated at output times) and their Σ |Δ|², in units of 10⁻³ length²
+    // (rounded; counters are integers): the share of the MSD that a few rides carry
+    // (`crate::measure::msd`'s rare-event note).
+    "rides",
+    "ride_sq_milli",
 ];
 
 /// Tracers from which the k-d tree search replaces the pass over all pairs (when it is
@@ -226,6 +232,10 @@ pub struct NearField {
     steps: u64,
     trapped: u64,
     contacts: u64,
+    rides: u64,
+    ride_sq_milli: u64,
+    /// Whether the pairs integrated now are runs in progress at an output time.
+    reporting: bool,
 }
 
 impl NearField {
@@ -256,6 +266,9 @@ impl NearField {
             steps: 0,
             trapped: 0,
             contacts: 0,
+            rides: 0,
+            ride_sq_milli: 0,
+            reporting: false,
         }
     }
 
@@ -277,6 +290,11 @@ impl NearField {
                 let r = moving_tracer_displacement(&self.sq, &start, k, pc.length, self.tol);
                 self.steps += r.steps;
                 self.trapped += u64::from(r.trapped);
+                if r.trapped && !self.reporting {
+                    let sq = (r.delta.norm_squared() * 1e3).round();
+                    self.rides += 1;
+                    self.ride_sq_milli = self.ride_sq_milli.saturating_add(sq as u64);
+                }
                 self.contacts += r.body_contacts;
                 moved += r.delta;
             } else if let Some(kv) = self.far_kv {
@@ -384,7 +402,9 @@ impl Effect for NearField {
             if s.is_nan() || s <= 0.0 {
                 continue;
             }
+            self.reporting = true;
             self.run_pairs(pop, pairs, j, s, pop.exam[j]);
+            self.reporting = false;
             for (&i, d) in self.idx.iter().zip(&self.d) {
                 let i = i as usize;
                 for c in 0..3 {
@@ -403,6 +423,8 @@ impl Effect for NearField {
             (COUNTERS[1], self.steps),
             (COUNTERS[2], self.trapped),
             (COUNTERS[3], self.contacts),
+            (COUNTERS[4], self.rides),
+            (COUNTERS[5], self.ride_sq_milli),
         ]
     }
 }
