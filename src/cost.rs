@@ -110,6 +110,13 @@ pub enum CostError {
     },
 }
 
+impl crate::error::Classify for CostError {
+    /// Work or memory beyond the limits is refused as input (`--force` overrides it).
+    fn class(&self) -> crate::error::ErrorClass {
+        crate::error::ErrorClass::BadInput
+    }
+}
+
 /// Refuse `estimate` beyond the limits unless `force`. A NaN estimate is refused too (it is
 /// not comparable, so it is not within the limit).
 pub fn check(estimate: &WorkEstimate, force: bool, file: &str) -> Result<(), CostError> {

@@ -180,6 +180,12 @@ pub enum FlagError {
     InfiniteRuns,
 }
 
+impl stir::Classify for FlagError {
+    fn class(&self) -> stir::ErrorClass {
+        stir::ErrorClass::BadInput
+    }
+}
+
 /// `--tumble` as the scene's tumble table.
 fn tumble(arg: &str) -> Result<RawTumble, FlagError> {
     let number = |form: &'static str, v: &str| -> Result<f64, FlagError> {

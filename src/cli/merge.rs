@@ -42,6 +42,12 @@ pub struct OutIsAShard {
     shard: String,
 }
 
+impl stir::Classify for OutIsAShard {
+    fn class(&self) -> stir::ErrorClass {
+        stir::ErrorClass::BadInput
+    }
+}
+
 /// `path` made absolute with symbolic links and `..` resolved, also when it does not exist yet
 /// (its deepest existing ancestor is resolved, the rest appended).
 fn resolved(path: &Path) -> PathBuf {

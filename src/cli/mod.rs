@@ -12,11 +12,6 @@ pub mod split;
 
 use std::process::ExitCode;
 
-use stir::engine::EngineError;
-use stir::estimate::drr::DrrError;
-use stir::estimate::pdf::PdfPredictError;
-use stir::output::OutputError;
-use stir::scene::SceneError;
 
 /// `stir --version`: the version and the vector path this CPU runs.
 pub fn version() -> &'static str {
@@ -65,89 +60,22 @@ fn announcement(estimate: &stir::cost::WorkEstimate, threads: usize) -> String {
     )
 }
 
-/// The exit code of an error: 2 for bad input, 1 for a failure while running, 3
-/// ([`stir::interrupt::EXIT_INTERRUPTED`]) for an interrupted run.
+/// The exit code of an error: that of the class ([`stir::ErrorClass`]) of the first cause in
+/// its chain that has one: 2 for bad input, 1 for a failure while running, 3
+/// ([`stir::interrupt::EXIT_INTERRUPTED`]) for an interrupted run; 1 when no cause has a class.
 pub fn exit_code(e: &anyhow::Error) -> u8 {
-    use stir::ops::journal::JournalError;
-    for cause in e.chain() {
-        if cause.is::<run::Interrupted>() {
-            return stir::interrupt::EXIT_INTERRUPTED;
-        }
-        // Another run's journal, a damaged one, shards that do not fit together: input. (The
-        // wrapping errors are transparent: their sources skip the wrapped error, so they are
-        // looked into here.)
-        let journal = |e: &JournalError| match e {
-            JournalError::Io { .. } => 1,
-            _ => 2,
-        };
-        let engine = |e: &EngineError| match e {
-            EngineError::ThreadPool { .. } => 1,
-            _ => 2,
-        };
-        if let Some(e) = cause.downcast_ref::<JournalError>() {
-            return journal(e);
-        }
-        let drr = |e: &DrrError| match e {
-            DrrError::ThreadPool(_) => 1,
-            _ => 2,
-        };
-        let pdf = |e: &PdfPredictError| match e {
-            PdfPredictError::ThreadPool(_) => 1,
-            PdfPredictError::Antipodal => 2,
-            PdfPredictError::Interrupted => stir::interrupt::EXIT_INTERRUPTED,
-        };
-        if let Some(e) = cause.downcast_ref::<stir::ops::OpsError>() {
-            return match e {
-                stir::ops::OpsError::Journal(j) => journal(j),
-                stir::ops::OpsError::Engine(g) => engine(g),
-                stir::ops::OpsError::Drr(d) => drr(d),
-                stir::ops::OpsError::Pdf(p) => pdf(p),
-                stir::ops::OpsError::Pool(_) => 1,
-                stir::ops::OpsError::TooManyShards { .. }
-                | stir::ops::OpsError::ShardRelError(_) => 2,
-            };
-        }
-        if let Some(e) = cause.downcast_ref::<stir::ops::MergeError>() {
-            return match e {
-                stir::ops::MergeError::Journal(j) => journal(j),
-                stir::ops::MergeError::Engine(g) => engine(g),
-                stir::ops::MergeError::Drr(d) => drr(d),
-                stir::ops::MergeError::Pool(_) => 1,
-                _ => 2,
-            };
-        }
-        if cause.is::<stir::driver::PoolError>() {
-            return 1;
-        }
-        if cause.is::<SceneError>()
-            || cause.is::<flags::FlagError>()
-            || cause.is::<stir::cost::CostError>()
-            || cause.is::<pass::PassError>()
-            || cause.is::<merge::OutIsAShard>()
-        {
-            return 2;
-        }
-        if let Some(e) = cause.downcast_ref::<EngineError>() {
-            return match e {
-                EngineError::ThreadPool { .. } => 1,
-                _ => 2,
-            };
-        }
-        if let Some(e) = cause.downcast_ref::<PdfPredictError>() {
-            return pdf(e);
-        }
-        if let Some(e) = cause.downcast_ref::<DrrError>() {
-            return drr(e);
-        }
-        if let Some(e) = cause.downcast_ref::<OutputError>() {
-            // `--out /` or the home folder is a bad flag; the rest fail at run time.
-            return match e {
-                OutputError::Forbidden { .. } => 2,
-                _ => 1,
-            };
-        }
-    }
-    1
+    e.chain()
+        .find_map(class_of)
+        .map_or(1, stir::ErrorClass::exit_code)
+}
+
+/// The class of a library error or of one of the binary's own.
+fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<stir::ErrorClass> {
+    use stir::Classify;
+    stir::class_of(cause)
+        .or_else(|| cause.downcast_ref::<flags::FlagError>().map(Classify::class))
+        .or_else(|| cause.downcast_ref::<pass::PassError>().map(Classify::class))
+        .or_else(|| cause.downcast_ref::<merge::OutIsAShard>().map(Classify::class))
 }
 
 /// Print `error: …` with the cause chain on one line and return the exit code. A closed pipe

@@ -56,6 +56,12 @@ pub struct PassError {
     rule: String,
 }
 
+impl stir::Classify for PassError {
+    fn class(&self) -> stir::ErrorClass {
+        stir::ErrorClass::BadInput
+    }
+}
+
 fn check(ok: bool, flag: &'static str, x: f64, rule: impl Into<String>) -> Result<(), PassError> {
     if ok {
         Ok(())

@@ -62,10 +62,7 @@ pub fn parse_shard(text: &str) -> Result<Shard, String> {
     Shard::parse(text).ok_or_else(|| format!("{text:?}: must be I/N with integers 1 ≤ I ≤ N"))
 }
 
-/// An interrupted run (SIGINT or SIGTERM; exit code 3).
-#[derive(Debug, thiserror::Error)]
-#[error("interrupted {0}")]
-pub struct Interrupted(pub String);
+pub use stir::error::Interrupted;
 
 /// The `--resume` command that continues the run `a` into `dir`.
 fn resume_command(a: &RunArgs, dir: &std::path::Path) -> String {

@@ -179,6 +179,19 @@ pub enum JournalError {
     },
 }
 
+impl crate::error::Classify for JournalError {
+    /// Another run's journal or a damaged one is bad input; a file that cannot be read or
+    /// written is a failure while running.
+    fn class(&self) -> crate::error::ErrorClass {
+        match self {
+            JournalError::Io { .. } => crate::error::ErrorClass::Runtime,
+            JournalError::NotAJournal { .. } | JournalError::Mismatch { .. } => {
+                crate::error::ErrorClass::BadInput
+            }
+        }
+    }
+}
+
 fn io_err(path: &Path, what: &'static str) -> impl FnOnce(io::Error) -> JournalError {
     let path = path.display().to_string();
     move |source| JournalError::Io { path, what, source }

@@ -99,6 +99,12 @@ pub struct PoolError {
     pub source: rayon::ThreadPoolBuildError,
 }
 
+impl crate::error::Classify for PoolError {
+    fn class(&self) -> crate::error::ErrorClass {
+        crate::error::ErrorClass::Runtime
+    }
+}
+
 /// A relative-error stop: rounds of units until the relative standard error of the estimate
 /// is at most `target`, or `max_units` have run.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -89,6 +89,18 @@ pub enum DrrError {
     ThreadPool(#[from] PoolError),
 }
 
+impl crate::error::Classify for DrrError {
+    /// The worker threads are a failure while running; the rest are refusals of the scene.
+    fn class(&self) -> crate::error::ErrorClass {
+        match self {
+            DrrError::ThreadPool(e) => crate::error::Classify::class(e),
+            DrrError::NoMeasure | DrrError::NoFarField | DrrError::InfiniteRuns => {
+                crate::error::ErrorClass::BadInput
+            }
+        }
+    }
+}
+
 impl DrrConfig {
     /// The estimate of `model` with `stop` and `chain`, run as `exec`.
     pub fn new(model: Model, stop: DrrStop, chain: ChainLength, exec: Exec) -> DrrConfig {

@@ -119,6 +119,16 @@ pub enum PdfPredictError {
     Interrupted,
 }
 
+impl crate::error::Classify for PdfPredictError {
+    fn class(&self) -> crate::error::ErrorClass {
+        match self {
+            PdfPredictError::Antipodal => crate::error::ErrorClass::BadInput,
+            PdfPredictError::ThreadPool(e) => crate::error::Classify::class(e),
+            PdfPredictError::Interrupted => crate::error::ErrorClass::Interrupted,
+        }
+    }
+}
+
 /// One threshold's prediction.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct PredRow {

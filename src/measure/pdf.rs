@@ -198,6 +198,12 @@ impl ObserverSpec for PdfSpec {
 #[error("pdf sums of different plans (quantization or output times differ) cannot be merged")]
 pub struct MergeMismatch;
 
+impl crate::error::Classify for MergeMismatch {
+    fn class(&self) -> crate::error::ErrorClass {
+        crate::error::ErrorClass::Runtime
+    }
+}
+
 impl PdfSums {
     /// Add `o`'s counts, time by time (exact). Refused unless both observed the same times
     /// with the same quantization.

@@ -136,6 +136,29 @@ pub enum MergeError {
     },
 }
 
+impl crate::error::Classify for MergeError {
+    /// The wrapped errors answer for themselves; shards that do not fit together are input.
+    fn class(&self) -> crate::error::ErrorClass {
+        match self {
+            MergeError::Journal(e) => e.class(),
+            MergeError::Scene(e) => e.class(),
+            MergeError::Engine(e) => e.class(),
+            MergeError::Drr(e) => e.class(),
+            MergeError::Pool(e) => e.class(),
+            MergeError::Nothing
+            | MergeError::NoJournal(_)
+            | MergeError::MissingJournal { .. }
+            | MergeError::Different { .. }
+            | MergeError::Duplicate { .. }
+            | MergeError::Missing { .. }
+            | MergeError::Incomplete { .. }
+            | MergeError::Params { .. }
+            | MergeError::Short { .. }
+            | MergeError::UnknownKind { .. } => crate::error::ErrorClass::BadInput,
+        }
+    }
+}
+
 fn list(missing: &[String]) -> String {
     match missing {
         [one] => format!("shard {one} is"),

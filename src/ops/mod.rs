@@ -82,6 +82,21 @@ pub enum OpsError {
     ShardRelError(Shard),
 }
 
+impl crate::error::Classify for OpsError {
+    fn class(&self) -> crate::error::ErrorClass {
+        match self {
+            OpsError::Journal(e) => e.class(),
+            OpsError::Engine(e) => e.class(),
+            OpsError::Drr(e) => e.class(),
+            OpsError::Pdf(e) => e.class(),
+            OpsError::Pool(e) => e.class(),
+            OpsError::TooManyShards { .. } | OpsError::ShardRelError(_) => {
+                crate::error::ErrorClass::BadInput
+            }
+        }
+    }
+}
+
 /// How a journaled run runs.
 #[derive(Debug, Clone, Default)]
 pub struct JournalOptions {

@@ -115,6 +115,17 @@ pub enum OutputError {
     },
 }
 
+impl crate::error::Classify for OutputError {
+    /// A folder that may never hold outputs (`--out /`, the home folder) is bad input; the
+    /// rest fail while running (a folder in use, files in the way, the disk).
+    fn class(&self) -> crate::error::ErrorClass {
+        match self {
+            OutputError::Forbidden { .. } => crate::error::ErrorClass::BadInput,
+            _ => crate::error::ErrorClass::Runtime,
+        }
+    }
+}
+
 fn io_err(path: &Path, what: &'static str) -> impl FnOnce(io::Error) -> OutputError {
     let path = path.display().to_string();
     move |source| OutputError::Io { path, what, source }

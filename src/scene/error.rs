@@ -91,6 +91,13 @@ pub enum SceneError {
     },
 }
 
+impl crate::error::Classify for SceneError {
+    /// Every scene error is of the input (an unreadable file included: it names the scene).
+    fn class(&self) -> crate::error::ErrorClass {
+        crate::error::ErrorClass::BadInput
+    }
+}
+
 fn fmt_pos(line: Option<usize>, column: Option<usize>) -> String {
     match (line, column) {
         (Some(l), Some(c)) => format!(":{l}:{c}"),

@@ -183,6 +183,13 @@ pub enum TailError {
     },
 }
 
+impl crate::error::Classify for TailError {
+    /// A tail statistic the data cannot give is a failure of the run, not of its input.
+    fn class(&self) -> crate::error::ErrorClass {
+        crate::error::ErrorClass::Runtime
+    }
+}
+
 /// Settings of [`fit_tail`]. `Default` gives the values documented on each field.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct TailConfig {

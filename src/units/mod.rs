@@ -194,6 +194,12 @@ pub enum UnitError {
     },
 }
 
+impl crate::error::Classify for UnitError {
+    fn class(&self) -> crate::error::ErrorClass {
+        crate::error::ErrorClass::BadInput
+    }
+}
+
 /// `text` (a number and its unit) read as a value of `kind`, in base units (µm, s).
 pub fn parse_as(text: &str, kind: Kind) -> Result<f64, UnitError> {
     let t = text.trim();

@@ -286,3 +286,13 @@ pub enum EngineError {
         source: rayon::ThreadPoolBuildError,
     },
 }
+
+impl crate::error::Classify for EngineError {
+    /// The worker threads are a failure while running; every other refusal is of the scene.
+    fn class(&self) -> crate::error::ErrorClass {
+        match self {
+            EngineError::ThreadPool { .. } => crate::error::ErrorClass::Runtime,
+            _ => crate::error::ErrorClass::BadInput,
+        }
+    }
+}
