@@ -8,7 +8,6 @@ use std::path::{Path, PathBuf};
 use anyhow::Result;
 use clap::Args;
 
-use stir::estimate::scan::DrrRow;
 use stir::ops::journal::{Entry, Header, JournalWriter};
 use stir::ops::Merged;
 use stir::output::{manifest, OutputSet};
@@ -153,29 +152,41 @@ fn stage(out: &mut OutputSet, file: &str, m: &Merged) -> Result<()> {
             }
         }
         Merged::Drr(m) => {
-            let mut csv = stir::output::csv_of(&[DrrRow::new(&m.cfg, &m.result)])?;
-            if let Some(u) = m.scene.units {
-                csv = u.drr_csv(&[&m.result], &csv)?;
-            }
-            out.write("drr.csv", &csv)?;
+            let lines = stir::measure::drr_out::stage_drr(&m.scene, &m.cfg, &m.result, out)?;
             write_journal(out, file, &m.header, &m.entries)?;
-            let summary = super::drr::drr_summary(&m.cfg, &m.result);
-            writeln!(stdout.lock(), "{summary}")?;
+            for line in lines {
+                writeln!(stdout.lock(), "{line}")?;
+            }
         }
         Merged::Split(m) => {
-            super::split::stage_splits(&m.scene, &m.configs, &m.results, out)?;
+            stir::measure::split_out::stage_splits(&m.scene, &m.configs, &m.results, out)?;
             write_journal(out, file, &m.header, &m.entries)?;
             match (&m.configs[..], &m.results[..]) {
                 ([c], [r]) if m.scene.measures.split.is_none() => {
-                    writeln!(stdout.lock(), "{}", super::split::summary(c, r))?;
+                    writeln!(
+                        stdout.lock(),
+                        "{}",
+                        stir::measure::split_out::split_summary(c, r)
+                    )?;
                 }
-                _ => super::split::print_sweep(&m.configs, &m.results, m.scene.units),
+                _ => {
+                    let lines = stir::measure::split_out::sweep_lines(
+                        &m.configs,
+                        &m.results,
+                        m.scene.units,
+                    );
+                    for line in lines {
+                        writeln!(stdout.lock(), "{line}")?;
+                    }
+                }
             }
         }
         Merged::Scan(m) => {
-            super::drr::stage_scan(out, &m.sweep, &m.results)?;
+            stir::measure::drr_out::stage_scan(out, &m.sweep, &m.results)?;
             write_journal(out, file, &m.header, &m.entries)?;
-            super::drr::print_sweep(&m.results);
+            for line in stir::measure::drr_out::sweep_lines(&m.results) {
+                writeln!(stdout.lock(), "{line}")?;
+            }
         }
         Merged::Pdf(m) => {
             super::pdf::stage_prediction(out, &m.prediction)?;

@@ -12,7 +12,6 @@ pub mod split;
 
 use std::process::ExitCode;
 
-
 /// `stir --version`: the version and the vector path this CPU runs.
 pub fn version() -> &'static str {
     static V: std::sync::OnceLock<String> = std::sync::OnceLock::new();
@@ -73,9 +72,17 @@ pub fn exit_code(e: &anyhow::Error) -> u8 {
 fn class_of(cause: &(dyn std::error::Error + 'static)) -> Option<stir::ErrorClass> {
     use stir::Classify;
     stir::class_of(cause)
-        .or_else(|| cause.downcast_ref::<flags::FlagError>().map(Classify::class))
+        .or_else(|| {
+            cause
+                .downcast_ref::<flags::FlagError>()
+                .map(Classify::class)
+        })
         .or_else(|| cause.downcast_ref::<pass::PassError>().map(Classify::class))
-        .or_else(|| cause.downcast_ref::<merge::OutIsAShard>().map(Classify::class))
+        .or_else(|| {
+            cause
+                .downcast_ref::<merge::OutIsAShard>()
+                .map(Classify::class)
+        })
 }
 
 /// Print `error: …` with the cause chain on one line and return the exit code. A closed pipe

@@ -11,6 +11,8 @@
 //! - [`pdf`]: the displacement-histogram observer (`[measure.pdf]`), [`pdf_stats`] its
 //!   densities, exceedances and tail statistics with errors between realizations, and their
 //!   files ([`pdf_out`]).
+//! - [`drr_out`], [`split_out`]: what the estimators' measures (`[measure.drr]`,
+//!   `[measure.scan]`, `[measure.split]`) print and write.
 //!
 //! Observers keep sums, not means: a realization's sums are a function of its index and the
 //! scene alone, so runs split over realization ranges and merged give the same result as one
@@ -22,6 +24,7 @@
 //! [`Snapshot`]: observer::Snapshot
 //! [`RealizationSums`]: observer::RealizationSums
 
+pub mod drr_out;
 pub mod msd;
 mod msd_csv;
 pub mod msd_out;
@@ -30,6 +33,7 @@ pub mod observer;
 pub mod pdf;
 pub mod pdf_out;
 pub mod pdf_stats;
+pub mod split_out;
 
 use std::path::Path;
 

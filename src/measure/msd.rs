@@ -332,7 +332,7 @@ impl RareEvents {
         let sq = counters.get("ride_sq_milli") as f64 * 1e-3;
         let p = last?;
         let total = p.msd * p.samples as f64;
-        if rides == 0 || rides >= RARE_RIDES || !(total > 0.0) {
+        if rides == 0 || rides >= RARE_RIDES || total.is_nan() || total <= 0.0 {
             return None;
         }
         let share = sq / total;

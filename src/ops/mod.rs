@@ -9,6 +9,8 @@
 //!   shard is refused.
 //! - [`blocks`]: the same for the estimators (`stir drr`, `stir split`, `stir scan`,
 //!   `stir pdf` and their `[measure.*]` tables): their blocks are the units.
+//! - [`measures`]: every `[measure.*]` table of a scene as a [`Measure`] (its work, its
+//!   journaled run, its outputs), which `stir run` loops over.
 //! - [`Shard`]: `--shard I/N`, the `I`-th of `N` contiguous ranges of unit indices.
 //! - [`merge`]: `stir merge`: the journals of the `N` shards of one run, checked (same scene
 //!   and version, each shard once and complete) and assembled into the run's result.
@@ -19,6 +21,7 @@
 //! `tests/ops_estimators.rs`).
 
 pub mod blocks;
+pub mod measures;
 pub mod merge;
 
 use std::path::Path;
@@ -35,6 +38,7 @@ pub use blocks::{
     ESTIMATE_JOURNAL_FILES, PDF_GROUP, SCAN_BLOCK, SCAN_JOURNAL_FILE, SPLIT_BLOCK,
     SPLIT_JOURNAL_FILE,
 };
+pub use measures::{measures_of, work_of, Measure, Outcome};
 pub use merge::{
     merge, MergeError, Merged, MergedDrr, MergedMsd, MergedPdf, MergedScan, MergedSplit,
 };
