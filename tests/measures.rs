@@ -74,7 +74,10 @@ fn library_measures_write_what_stir_run_writes() {
         lines.extend(m.stage(&scene, &o, &mut out).unwrap());
     }
     out.commit("manifest").unwrap();
-    assert!(lines[0].starts_with("D_rr: periodic box L = 200"), "{lines:?}");
+    assert!(
+        lines[0].starts_with("D_rr: periodic box L = 200"),
+        "{lines:?}"
+    );
 
     // The same scene through the binary.
     let scene_file = tmp.path().join("quickstart.toml");
@@ -86,7 +89,11 @@ fn library_measures_write_what_stir_run_writes() {
         .arg(&scene_file)
         .output()
         .unwrap();
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
     let stdout = String::from_utf8_lossy(&run.stdout);
     assert!(stdout.starts_with(&lines[0][..40]), "{stdout}");
     for f in ["drr.csv", "msd.csv"] {

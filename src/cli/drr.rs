@@ -148,6 +148,7 @@ pub fn cmd_drr(a: DrrArgs) -> Result<()> {
     d.expect(cost::drr_blocks(&cfg));
     let r = estimate_drr_on(&cfg, &d, 0);
     progress.finish();
+    warn_csv(a.csv, &r);
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     match (a.csv, scene.units) {
@@ -197,6 +198,7 @@ fn drr_journaled(
         .into());
     }
     let r = &run.result;
+    warn_csv(a.csv, r);
     let mut csv = stir::output::csv_of(&[DrrRow::new(cfg, r)])?;
     if let Some(u) = scene.units {
         csv = u.drr_csv(&[r], &csv)?;
@@ -220,6 +222,16 @@ fn drr_journaled(
         writeln!(o, "outputs in {}", dir.display())?;
     }
     Ok(())
+}
+
+/// With `--csv` the summary, which carries the estimate's warnings, is not printed: say them
+/// on standard error.
+fn warn_csv(csv: bool, r: &stir::estimate::drr::DrrResult) {
+    if csv {
+        for w in &r.warnings {
+            eprintln!("stir: warning: {w}");
+        }
+    }
 }
 
 /// Blocks in the (incomplete) result of an interrupted estimate.

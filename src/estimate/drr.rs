@@ -55,8 +55,14 @@ pub const BLOCK: u64 = 1 << 14;
 /// Lags the automatic chain length adds in a box (see [`lags`]).
 pub const BOX_LAGS: u32 = 16;
 
-/// Most lags the automatic chain length will choose.
+/// Most lags the automatic chain length will choose: enough for `|g|^l < 1e-4` up to
+/// `|g| ≈ 0.866` in open space. A tumble law closer to `|g| = 1` gets this many and a
+/// warning with the correlation left ([`DrrResult::warnings`]): the lag tallies cost about
+/// `lags²` per chain, so a longer chain is the user's choice (`chain = N`).
 pub const MAX_AUTO_LAGS: u32 = 64;
+
+/// The correlation `|g|^l` below which the automatic chain stops.
+pub const AUTO_CHAIN_TAIL: f64 = 1e-4;
 
 /// Everything the estimator needs, resolved.
 #[derive(Debug, Clone, PartialEq)]
@@ -84,6 +90,18 @@ pub enum DrrError {
     /// Infinite runs.
     #[error("swimmer.run.law = \"infinite\": straight swimmers never reorient, so D_rr is not defined; use measure.msd")]
     InfiniteRuns,
+    /// A tumble law that keeps or exactly reverses the direction (`|g| = 1`) with an automatic
+    /// chain: the runs never decorrelate.
+    #[error(
+        "swimmer.tumble has mean cosine g = {g}: every tumble keeps or reverses the direction, \
+         so the runs never decorrelate and the long-time D does not exist (it grows with the \
+         number of runs); give a chain length (chain = N, or --chain N) for the D of runs \
+         correlated over N lags, or a tumble law with |g| < 1"
+    )]
+    NoDecorrelation {
+        /// The mean cosine of the tumble angle.
+        g: f64,
+    },
     /// The thread pool could not be built.
     #[error(transparent)]
     ThreadPool(#[from] PoolError),
@@ -94,9 +112,10 @@ impl crate::error::Classify for DrrError {
     fn class(&self) -> crate::error::ErrorClass {
         match self {
             DrrError::ThreadPool(e) => crate::error::Classify::class(e),
-            DrrError::NoMeasure | DrrError::NoFarField | DrrError::InfiniteRuns => {
-                crate::error::ErrorClass::BadInput
-            }
+            DrrError::NoMeasure
+            | DrrError::NoFarField
+            | DrrError::InfiniteRuns
+            | DrrError::NoDecorrelation { .. } => crate::error::ErrorClass::BadInput,
         }
     }
 }
@@ -119,6 +138,10 @@ impl DrrConfig {
         if matches!(scene.run_law, crate::swimmer::RunLaw::Infinite) {
             return Err(DrrError::InfiniteRuns);
         }
+        let g = scene.tumble.mean_cosine();
+        if matches!(m.chain, ChainLength::Auto) && g.abs() >= 1.0 - 1e-12 {
+            return Err(DrrError::NoDecorrelation { g });
+        }
         Ok(DrrConfig::new(
             Model::from_scene(scene),
             m.stop,
@@ -136,7 +159,7 @@ impl DrrConfig {
 /// Number of correlation lags of `chain` for `model`: as given, or chosen automatically.
 ///
 /// Automatic rule: a tumble law with mean cosine `g` keeps memory over `l` runs like `|g|^l`;
-/// we keep lags until `|g|^l < 1e-4` (at most [`MAX_AUTO_LAGS`]). In a box, positions and
+/// we keep lags until `|g|^l <` [`AUTO_CHAIN_TAIL`] (at most [`MAX_AUTO_LAGS`]). In a box, positions and
 /// the box fold correlate consecutive runs even for uniform tumbles. Measured at
 /// `λ/L = 0.8` they alternate in sign and shrink by a factor ≈ 0.45 per lag (antipodal;
 /// faster for periodic), so a box adds [`BOX_LAGS`] lags, which leaves a tail below 1e-5
@@ -153,7 +176,9 @@ pub fn lags(model: &Model, chain: ChainLength) -> u32 {
             } else if g >= 1.0 {
                 MAX_AUTO_LAGS
             } else {
-                ((1e-4f64).ln() / g.ln()).ceil().max(1.0) as u32
+                (AUTO_CHAIN_TAIL.ln() / g.ln())
+                    .ceil()
+                    .clamp(1.0, f64::from(MAX_AUTO_LAGS)) as u32
             };
             let box_lags = if matches!(model.domain.boundary(), Boundary::Unbounded) {
                 0
@@ -190,6 +215,10 @@ pub struct DrrResult {
     pub excluded_runs: u64,
     /// Wall time (s).
     pub wall_s: f64,
+    /// What the user should know about this estimate: an automatic chain cut at
+    /// [`MAX_AUTO_LAGS`] with correlation left, or every run excluded (then `D = 0 ± 0` says
+    /// only that `D` is below what these samples resolve).
+    pub warnings: Vec<String>,
 }
 
 impl DrrResult {
@@ -404,6 +433,34 @@ fn finish(cfg: &DrrConfig, lags: u32, t: BlockTally, wall_s: f64) -> DrrResult {
         }
     };
     let samples = t.pair.x.n;
+    let runs = samples * chain_runs(lags) as u64;
+    let mut warnings = Vec::new();
+    let g = m.tumble.mean_cosine().abs();
+    let left = g.powi(lags as i32);
+    if matches!(cfg.chain, ChainLength::Auto) && g >= 1e-12 && left > AUTO_CHAIN_TAIL {
+        let box_lags = match m.domain.boundary() {
+            Boundary::Unbounded => 0.0,
+            _ => f64::from(BOX_LAGS),
+        };
+        let needed = (AUTO_CHAIN_TAIL.ln() / g.ln()).ceil() + box_lags;
+        warnings.push(format!(
+            "the automatic chain stops at {lags} lags, where the tumble correlation |g|^{lags} = \
+             {left:.2e} is still above {AUTO_CHAIN_TAIL:e}: the long-time D misses the lags left \
+             out (it is low, possibly by much more than its error bar); |g|^l < \
+             {AUTO_CHAIN_TAIL:e} needs about {needed} lags (--chain {needed}, chain = {needed}; \
+             the lag tallies cost about lags² per chain)"
+        ));
+    }
+    if samples > 0 && runs > 0 && t.excluded >= runs {
+        warnings.push(format!(
+            "every one of the {runs} runs passed within the exclusion radius ε = {} of its \
+             tracer, so no run contributed: D = 0 ± 0 only says that D is below what these \
+             samples resolve (λ = {} is small against ε: lower the exclusion or lengthen the \
+             runs)",
+            crate::numfmt::sig(m.exclusion, 6),
+            crate::numfmt::sig(m.run_law.mean(), 6)
+        ));
+    }
     DrrResult {
         d,
         d_bulk,
@@ -413,8 +470,9 @@ fn finish(cfg: &DrrConfig, lags: u32, t: BlockTally, wall_s: f64) -> DrrResult {
         lag_ratios: t.lags.iter().map(|l| ratio_of(est(l).scaled(c))).collect(),
         chain: lags,
         samples,
-        runs: samples * chain_runs(lags) as u64,
+        runs,
         excluded_runs: t.excluded,
         wall_s,
+        warnings,
     }
 }

@@ -108,6 +108,9 @@ pub fn drr_summary(cfg: &DrrConfig, r: &DrrResult) -> String {
         r.wall_s,
         r.runs_per_s()
     );
+    for w in &r.warnings {
+        s += &format!("\n  warning: {w}");
+    }
     s
 }
 
