@@ -6,7 +6,10 @@ use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
+
 use serde::Serialize;
+use stir::scene::error::fmt_num;
+use stir::scene::validate::{PDF_X_MAX, PDF_X_MIN};
 
 use stir::driver::Exec;
 use stir::estimate::pdf::{predict_with, PdfPredictConfig, PdfPredictParams, PdfPrediction};
@@ -184,7 +187,7 @@ pub fn config(a: &PdfArgs) -> Result<(Scene, PdfPredictConfig)> {
         if !(t.is_finite() && (0.0..=1e12).contains(&t)) {
             return Err(value_error(
                 "--t",
-                t.to_string(),
+                fmt_num(t),
                 "each time must be a finite number in [0, 1e12]",
             ));
         }
@@ -197,19 +200,23 @@ pub fn config(a: &PdfArgs) -> Result<(Scene, PdfPredictConfig)> {
     if !(horizon.is_finite() && horizon >= t_last && horizon <= 1e12) {
         return Err(value_error(
             "--horizon",
-            horizon.to_string(),
+            fmt_num(horizon),
             "must be a finite number ≥ the last --t (and ≤ 1e12)",
         ));
     }
     if let Some(xs) = &x_flag {
+        // The bounds of the scene's `measure.pdf.exceed`, in radii.
+        let radius = scene.swimmer.radius;
+        let (lo, hi) = (PDF_X_MIN * radius, PDF_X_MAX * radius);
         if let Some(x) = xs
             .iter()
-            .find(|x| !(x.is_finite() && **x > 0.0 && **x <= 1e12))
+            .find(|x| !(x.is_finite() && **x >= lo && **x <= hi))
         {
             return Err(value_error(
                 "--x",
-                x.to_string(),
-                "each threshold must be a finite number in (0, 1e12]",
+                fmt_num(*x),
+                "each threshold must be a length in [1e-9·radius, 1e6·radius], as \
+                 measure.pdf.exceed",
             ));
         }
     }

@@ -19,6 +19,8 @@ mod quantity;
 mod space;
 mod swimmer;
 
+pub use measures::{PDF_X_MAX, PDF_X_MIN};
+
 pub use derived::{
     MAX_D_BULK, MAX_LENGTH, MAX_LENGTH_RATIO, MAX_MSD_SCALE, MAX_TICKS, MIN_D_BULK, MIN_LENGTH,
 };
