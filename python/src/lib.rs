@@ -1,0 +1,1273 @@
+//! `stir._stir`: the native module of the Python package `stir` (PyO3, abi3).
+//!
+//! Glue only, as the binary's `src/cli` is: keyword arguments are written into a
+//! [`RawScene`] and validated by the library's scene validator (so a bad value is the
+//! validator's one-line error, under the keyword's name), the library's estimators and engine
+//! run on a [`Driver`], and results come back as plain dicts of floats, ints and lists, which
+//! `stir/__init__.py` turns into result objects with numpy arrays.
+//!
+//! Long calls release the GIL: the work runs on a thread of its own while the calling thread
+//! waits with the GIL released, taking it back every [`POLL`] to run Python's signal handlers
+//! (`PyErr_CheckSignals`: Ctrl-C raises `KeyboardInterrupt` and halts the driver) and the
+//! progress callback. No signal handler is installed.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+use std::sync::{Condvar, Mutex};
+use std::time::Duration;
+
+use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+
+use stir::cost;
+use stir::driver::{Driver, Exec};
+use stir::estimate::drr::{estimate_drr_on, DrrConfig, DrrError, DrrResult};
+use stir::estimate::pdf::{PdfPredictConfig, PdfPredictParams, PdfPrediction};
+use stir::estimate::scan::DrrRow;
+use stir::estimate::split::{estimate_split_on, SplitConfig, SplitResult};
+use stir::model::Model;
+use stir::scene::raw::{
+    BcName, RawChain, RawDrr, RawFarField, RawNearField, RawQuantity, RawRunLaw, RawScene,
+    RawSuspension, RawTumble, RunLawName, TumbleLawName,
+};
+use stir::scene::{self, DrrStop, Scene};
+use stir::stats::Estimate;
+use stir::units::Kind;
+
+pyo3::create_exception!(
+    _stir,
+    SceneError,
+    PyValueError,
+    "Bad input: a scene or a keyword argument out of range. The message is the library's one \
+     line naming the source, the key (or keyword) and the allowed range."
+);
+pyo3::create_exception!(
+    _stir,
+    TooMuchWork,
+    PyRuntimeError,
+    "The estimated work or memory is beyond the limits of stir::cost; pass force=True to run \
+     anyway."
+);
+pyo3::create_exception!(
+    _stir,
+    StirError,
+    PyRuntimeError,
+    "A run-time failure (an output folder that cannot be written, a thread pool that cannot \
+     start)."
+);
+
+/// How often the waiting thread takes the GIL back to check signals and report progress.
+const POLL: Duration = Duration::from_millis(100);
+
+/// The stir version the scene files and manifests name (the library's; this crate has the
+/// same version).
+const STIR_VERSION: &str = env!("CARGO_PKG_VERSION");
+
+fn scene_err(e: stir::scene::SceneError) -> PyErr {
+    SceneError::new_err(e.to_string())
+}
+
+fn stir_err(e: impl std::fmt::Display) -> PyErr {
+    StirError::new_err(e.to_string())
+}
+
+/// A cost refusal as `TooMuchWork`.
+fn gate(estimate: &cost::WorkEstimate, force: bool, label: &str) -> PyResult<()> {
+    cost::check(estimate, force, label).map_err(|e| TooMuchWork::new_err(e.to_string()))
+}
+
+// ---------------------------------------------------------------------------------------------
+// Progress, interruption and the GIL.
+
+/// Driver progress kept in atomics, read by the waiting thread.
+#[derive(Default)]
+struct Tracker {
+    done: AtomicU64,
+    total: AtomicU64,
+}
+
+impl stir::driver::Progress for Tracker {
+    fn advance(&self, units: u64) {
+        self.done.fetch_add(units, Ordering::Relaxed);
+    }
+    fn expect(&self, total: u64) {
+        self.total.store(total, Ordering::Relaxed);
+    }
+}
+
+impl Tracker {
+    fn get(&self) -> (u64, u64) {
+        (
+            self.done.load(Ordering::Relaxed),
+            self.total.load(Ordering::Relaxed),
+        )
+    }
+}
+
+/// Run `work` on a thread of its own with the GIL released; every [`POLL`] take the GIL back
+/// to run Python's signal handlers and call `callback(done, total)` when the progress moved.
+/// A raised exception (Ctrl-C's `KeyboardInterrupt`, or the callback's own) calls `halt`, waits
+/// for the work to stop (units in flight finish) and is returned.
+fn blocking<T: Send>(
+    py: Python<'_>,
+    tracker: &Tracker,
+    callback: Option<&Bound<'_, PyAny>>,
+    halt: &(dyn Fn() + Sync),
+    work: impl FnOnce() -> T + Send,
+) -> PyResult<T> {
+    let finished = (Mutex::new(false), Condvar::new());
+    let outcome = std::thread::scope(|s| {
+        let fin = &finished;
+        let handle = s.spawn(move || {
+            // Flag the end even when `work` panics.
+            struct Flag<'a>(&'a (Mutex<bool>, Condvar));
+            impl Drop for Flag<'_> {
+                fn drop(&mut self) {
+                    if let Ok(mut f) = self.0 .0.lock() {
+                        *f = true;
+                    }
+                    self.0 .1.notify_all();
+                }
+            }
+            let _flag = Flag(fin);
+            work()
+        });
+        let mut reported = None;
+        let mut failure: Option<PyErr> = None;
+        loop {
+            let done = py.detach(|| {
+                let (lock, cv) = fin;
+                let Ok(guard) = lock.lock() else { return true };
+                match cv.wait_timeout_while(guard, POLL, |f| !*f) {
+                    Ok((g, _)) => *g,
+                    Err(_) => true,
+                }
+            });
+            if done {
+                break;
+            }
+            if let Err(e) = py.check_signals() {
+                failure = Some(e);
+            } else if let Some(cb) = callback {
+                let now = tracker.get();
+                if reported != Some(now) {
+                    reported = Some(now);
+                    if let Err(e) = cb.call1(now) {
+                        failure = Some(e);
+                    }
+                }
+            }
+            if let Some(e) = failure.take() {
+                halt();
+                // The units in flight finish; no other starts.
+                let _ = py.detach(|| handle.join());
+                return Err(e);
+            }
+        }
+        let r = py
+            .detach(|| handle.join())
+            .map_err(|_| PyRuntimeError::new_err("stir: the computation panicked"))?;
+        if let Some(cb) = callback {
+            let now = tracker.get();
+            if reported != Some(now) {
+                cb.call1(now)?;
+            }
+        }
+        Ok(r)
+    });
+    outcome
+}
+
+// ---------------------------------------------------------------------------------------------
+// Keyword arguments.
+
+/// The keyword arguments of one call, taken one by one; leftovers are a `TypeError`.
+struct Kw<'py> {
+    dict: Option<Bound<'py, PyDict>>,
+    /// The call's label in error messages (`stir.drr()`).
+    label: String,
+}
+
+impl<'py> Kw<'py> {
+    fn new(kw: Option<&Bound<'py, PyDict>>, label: &str) -> Kw<'py> {
+        Kw {
+            dict: kw.cloned(),
+            label: label.to_string(),
+        }
+    }
+
+    /// The value of `key`, removed; `None` when absent or `None`.
+    fn take(&self, key: &str) -> PyResult<Option<Bound<'py, PyAny>>> {
+        let Some(d) = &self.dict else { return Ok(None) };
+        let v = d.get_item(key)?;
+        if v.is_some() {
+            d.del_item(key)?;
+        }
+        Ok(v.filter(|v| !v.is_none()))
+    }
+
+    fn value_error(&self, key: &str, value: &Bound<'py, PyAny>, rule: &str) -> PyErr {
+        let shown = value
+            .repr()
+            .map(|r| r.to_string())
+            .unwrap_or_else(|_| "?".into());
+        SceneError::new_err(format!("{}: {key} = {shown}: {rule}", self.label))
+    }
+
+    /// A length, time or density: a number (swimmer units, or the scene's) or a string with a
+    /// unit (`"20um"`), checked by the validator.
+    fn qty(&self, key: &str) -> PyResult<Option<RawQuantity>> {
+        let Some(v) = self.take(key)? else {
+            return Ok(None);
+        };
+        if v.is_instance_of::<PyString>() {
+            return Ok(Some(RawQuantity::from_flag(&v.extract::<String>()?)));
+        }
+        if v.is_instance_of::<PyBool>() {
+            return Err(self.value_error(key, &v, "must be a number or a string with a unit"));
+        }
+        match v.extract::<f64>() {
+            Ok(x) => Ok(Some(RawQuantity::Num(x))),
+            Err(_) => Err(self.value_error(key, &v, "must be a number or a string with a unit")),
+        }
+    }
+
+    /// A plain number.
+    fn num(&self, key: &str) -> PyResult<Option<f64>> {
+        let Some(v) = self.take(key)? else {
+            return Ok(None);
+        };
+        if v.is_instance_of::<PyBool>() {
+            return Err(self.value_error(key, &v, "must be a number"));
+        }
+        v.extract::<f64>()
+            .map(Some)
+            .map_err(|_| self.value_error(key, &v, "must be a number"))
+    }
+
+    /// An integer count: an int, or a float of integral value (`1e6`).
+    fn count(&self, key: &str) -> PyResult<Option<i64>> {
+        let Some(v) = self.take(key)? else {
+            return Ok(None);
+        };
+        let bad = |kw: &Kw<'py>| kw.value_error(key, &v, "must be an integer (forms: 1000000, 1e6)");
+        if v.is_instance_of::<PyBool>() {
+            return Err(bad(self));
+        }
+        if v.is_instance_of::<PyInt>() {
+            return v.extract::<i64>().map(Some).map_err(|_| {
+                self.value_error(key, &v, "is too large for an integer count")
+            });
+        }
+        if v.is_instance_of::<PyFloat>() {
+            let x: f64 = v.extract()?;
+            if x.is_finite() && x.fract() == 0.0 && x.abs() < 9.2e18 {
+                return Ok(Some(x as i64));
+            }
+        }
+        Err(bad(self))
+    }
+
+    fn string(&self, key: &str) -> PyResult<Option<String>> {
+        let Some(v) = self.take(key)? else {
+            return Ok(None);
+        };
+        v.extract::<String>()
+            .map(Some)
+            .map_err(|_| self.value_error(key, &v, "must be a string"))
+    }
+
+    fn flag(&self, key: &str) -> PyResult<bool> {
+        Ok(match self.take(key)? {
+            Some(v) => v.is_truthy()?,
+            None => false,
+        })
+    }
+
+    /// A list of quantities (or one).
+    fn qty_list(&self, key: &str) -> PyResult<Option<Vec<RawQuantity>>> {
+        let Some(v) = self.take(key)? else {
+            return Ok(None);
+        };
+        let one = |x: &Bound<'py, PyAny>| -> PyResult<RawQuantity> {
+            if x.is_instance_of::<PyString>() {
+                return Ok(RawQuantity::from_flag(&x.extract::<String>()?));
+            }
+            if x.is_instance_of::<PyBool>() {
+                return Err(self.value_error(key, x, "must be a number or a string with a unit"));
+            }
+            x.extract::<f64>()
+                .map(RawQuantity::Num)
+                .map_err(|_| self.value_error(key, x, "must be a number or a string with a unit"))
+        };
+        if v.is_instance_of::<PyString>() || v.extract::<f64>().is_ok() {
+            return Ok(Some(vec![one(&v)?]));
+        }
+        let mut out = Vec::new();
+        for x in v.try_iter().map_err(|_| {
+            self.value_error(key, &v, "must be a number or a sequence of numbers")
+        })? {
+            out.push(one(&x?)?);
+        }
+        Ok(Some(out))
+    }
+
+    /// The callback `progress=` (a callable), if any.
+    fn callback(&self) -> PyResult<Option<Bound<'py, PyAny>>> {
+        match self.take("progress")? {
+            Some(v) if v.is_callable() => Ok(Some(v)),
+            Some(v) if !v.is_truthy()? => Ok(None),
+            Some(v) => Err(PyTypeError::new_err(format!(
+                "{}: progress = {}: must be a callable (done, total) -> None",
+                self.label,
+                v.repr()?
+            ))),
+            None => Ok(None),
+        }
+    }
+
+    /// Every keyword taken.
+    fn finish(&self) -> PyResult<()> {
+        if let Some(d) = &self.dict {
+            if let Some((k, _)) = d.iter().next() {
+                return Err(PyTypeError::new_err(format!(
+                    "{}: unexpected keyword argument {}",
+                    self.label,
+                    k.repr()?
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The scene keys the keyword arguments write, so that errors name the keyword (as the
+/// binary's `src/cli/flags.rs` names the flag).
+const KEYS: &[(&str, &str)] = &[
+    ("swimmer.preset", "preset"),
+    ("swimmer.run.length", "lam"),
+    ("swimmer.run.law", "run_law"),
+    ("swimmer.run", "run_law"),
+    ("swimmer.radius", "radius"),
+    ("swimmer.speed", "speed"),
+    ("swimmer.beta", "beta"),
+    ("swimmer.tumble.angle_deg", "tumble (angle:DEG)"),
+    ("swimmer.tumble.mean_cosine", "tumble (cos:G)"),
+    ("swimmer.tumble.law", "tumble"),
+    ("domain.bc", "bc"),
+    ("domain.box", "box"),
+    ("suspension.swimmers", "swimmers"),
+    ("suspension.density", "density"),
+    ("suspension.volume_fraction", "volume_fraction"),
+    ("suspension", "density/volume_fraction/swimmers"),
+    ("effects.far_field.exclusion", "exclusion"),
+    ("effects.near_field.radius", "near_radius"),
+    ("effects.near_field.tolerance", "tolerance"),
+    ("measure.drr.samples", "samples"),
+    ("measure.drr.rel_error", "rel_error"),
+    ("measure.drr.max_samples", "max_samples"),
+    ("measure.drr", "samples/rel_error"),
+    ("measure.drr.chain", "chain"),
+    ("run.seed", "seed"),
+    ("run.threads", "threads"),
+];
+
+/// Validate `raw` under `label` with keys renamed to the keywords that set them.
+fn validate(raw: RawScene, label: &str) -> PyResult<Scene> {
+    scene::validate::validate(raw, label)
+        .map_err(|e| {
+            e.rename_key(|k| {
+                KEYS.iter()
+                    .find(|(key, _)| *key == k)
+                    .map(|(_, kw)| kw.to_string())
+            })
+        })
+        .map_err(scene_err)
+}
+
+/// The model keywords shared by `drr`, `split` and `pdf` (those of the binary's `ModelArgs`).
+struct ModelKw {
+    preset: Option<String>,
+    beta: Option<f64>,
+    radius: Option<RawQuantity>,
+    speed: Option<RawQuantity>,
+    run_law: Option<RunLawName>,
+    tumble: Option<RawTumble>,
+    density: Option<RawQuantity>,
+    volume_fraction: Option<RawQuantity>,
+    swimmers: Option<i64>,
+    exclusion: Option<RawQuantity>,
+    samples: Option<i64>,
+    rel_error: Option<f64>,
+    max_samples: Option<i64>,
+    chain: RawChain,
+    seed: Option<i64>,
+    threads: Option<i64>,
+}
+
+impl ModelKw {
+    fn take(kw: &Kw<'_>) -> PyResult<ModelKw> {
+        let run_law = match kw.string("run_law")?.as_deref() {
+            None => None,
+            Some("fixed") => Some(RunLawName::Fixed),
+            Some("exponential") => Some(RunLawName::Exponential),
+            Some("infinite") => Some(RunLawName::Infinite),
+            Some(other) => {
+                return Err(SceneError::new_err(format!(
+                    "{}: run_law = {other:?}: must be one of \"fixed\", \"exponential\", \"infinite\"",
+                    kw.label
+                )))
+            }
+        };
+        let tumble = match kw.string("tumble")? {
+            None => None,
+            Some(t) => Some(tumble(&t, &kw.label)?),
+        };
+        let chain = match kw.take("chain")? {
+            None => RawChain::Auto,
+            Some(v) if v.extract::<String>().is_ok_and(|s| s == "auto") => RawChain::Auto,
+            Some(v) => {
+                kw.dict.as_ref().map(|d| d.set_item("chain", &v)).transpose()?;
+                match kw.count("chain")? {
+                    Some(n) => RawChain::Lags(n),
+                    None => RawChain::Auto,
+                }
+            }
+        };
+        Ok(ModelKw {
+            preset: kw.string("preset")?,
+            beta: kw.num("beta")?,
+            radius: kw.qty("radius")?,
+            speed: kw.qty("speed")?,
+            run_law,
+            tumble,
+            density: kw.qty("density")?,
+            volume_fraction: kw.qty("volume_fraction")?,
+            swimmers: kw.count("swimmers")?,
+            exclusion: kw.qty("exclusion")?,
+            samples: kw.count("samples")?,
+            rel_error: kw.num("rel_error")?,
+            max_samples: kw.count("max_samples")?,
+            chain,
+            seed: kw.count("seed")?,
+            threads: kw.count("threads")?,
+        })
+    }
+
+    /// The run law asked for: `run_law`, else fixed; `None` with a preset and no `run_law`.
+    fn run_law_name(&self) -> Option<RunLawName> {
+        match self.run_law {
+            Some(l) => Some(l),
+            None if self.preset.is_some() => None,
+            None => Some(RunLawName::Fixed),
+        }
+    }
+
+    /// The run length: `lam`, or 100 for the laws that have one (with a preset: the
+    /// preset's); infinite runs have none.
+    fn lambda(&self, lam: Option<RawQuantity>) -> Option<RawQuantity> {
+        match (self.run_law, lam) {
+            (Some(RunLawName::Infinite), l) => l,
+            (_, Some(l)) => Some(l),
+            (_, None) if self.preset.is_some() => None,
+            (_, None) => Some(100.0.into()),
+        }
+    }
+
+    /// The scene these keywords describe (as `ModelArgs::raw_scene` of `src/cli/flags.rs`).
+    fn raw_scene(
+        &self,
+        name: &str,
+        lambda: Option<RawQuantity>,
+        bc: BcName,
+        side: Option<RawQuantity>,
+        label: &str,
+    ) -> PyResult<RawScene> {
+        let mut raw = RawScene {
+            version: Some(i64::from(scene::SCHEMA_VERSION)),
+            name: Some(name.to_string()),
+            ..Default::default()
+        };
+        let preset = self.preset.as_deref().and_then(scene::presets::find);
+        raw.swimmer.preset = self.preset.clone();
+        raw.swimmer.radius = self.radius.clone();
+        raw.swimmer.speed = self.speed.clone();
+        raw.swimmer.beta = self.beta;
+        raw.swimmer.run = match (preset, self.run_law_name(), lambda) {
+            (Some(_), None, None) => None,
+            (Some(p), law, length) => {
+                let law = law.unwrap_or(p.run_law);
+                let length = length.or_else(|| {
+                    (law != RunLawName::Infinite)
+                        .then(|| RawQuantity::Text(p.run_length.to_string()))
+                });
+                Some(RawRunLaw { law, length })
+            }
+            (None, law, length) => Some(RawRunLaw {
+                law: law.unwrap_or(RunLawName::Fixed),
+                length,
+            }),
+        };
+        raw.swimmer.tumble = match (&self.tumble, preset) {
+            (Some(t), _) => Some(t.clone()),
+            (None, Some(_)) => None,
+            (None, None) => Some(tumble("uniform", label)?),
+        };
+        raw.domain.bc = Some(bc);
+        raw.domain.side = side;
+        raw.suspension = match (&self.density, &self.volume_fraction, self.swimmers) {
+            (None, None, None) => RawSuspension {
+                density: Some(1e-6.into()),
+                ..Default::default()
+            },
+            (density, volume_fraction, swimmers) => RawSuspension {
+                swimmers,
+                density: density.clone(),
+                volume_fraction: volume_fraction.clone(),
+            },
+        };
+        raw.effects.far_field = Some(RawFarField {
+            exclusion: self.exclusion.clone(),
+        });
+        raw.measure.drr = Some(RawDrr {
+            samples: self.samples,
+            rel_error: self.rel_error,
+            max_samples: self.max_samples,
+            chain: Some(self.chain.clone()),
+        });
+        raw.run.seed = self.seed;
+        raw.run.threads = self.threads;
+        Ok(raw)
+    }
+}
+
+/// `tumble=`: `uniform`, `angle:DEG` or `cos:G` (the binary's `--tumble`).
+fn tumble(arg: &str, label: &str) -> PyResult<RawTumble> {
+    let number = |form: &str, v: &str| -> PyResult<f64> {
+        v.trim().parse::<f64>().map_err(|_| {
+            SceneError::new_err(format!("{label}: tumble {form} = {v:?}: not a number"))
+        })
+    };
+    let (law, angle_deg, mean_cosine) = match arg.split_once(':') {
+        None if arg.trim() == "uniform" => (TumbleLawName::Uniform, None, None),
+        Some(("angle", v)) => (
+            TumbleLawName::FixedAngle,
+            Some(number("angle:DEG", v)?),
+            None,
+        ),
+        Some(("cos", v)) => (TumbleLawName::MeanCosine, None, Some(number("cos:G", v)?)),
+        _ => {
+            return Err(SceneError::new_err(format!(
+                "{label}: tumble = {arg:?}: unknown tumble law; use \"uniform\", \"angle:DEG\" or \"cos:G\""
+            )))
+        }
+    };
+    Ok(RawTumble {
+        law,
+        angle_deg,
+        mean_cosine,
+    })
+}
+
+fn bc_name(bc: Option<String>, label: &str) -> PyResult<BcName> {
+    match bc.as_deref() {
+        None | Some("unbounded") => Ok(BcName::Unbounded),
+        Some("periodic") => Ok(BcName::Periodic),
+        Some("antipodal") => Ok(BcName::Antipodal),
+        Some(other) => Err(SceneError::new_err(format!(
+            "{label}: bc = {other:?}: must be one of \"unbounded\", \"periodic\", \"antipodal\""
+        ))),
+    }
+}
+
+/// The estimator's configuration: straight swimmers are the `run_law` keyword's fault.
+fn drr_config(scene: &Scene, label: &str) -> PyResult<DrrConfig> {
+    DrrConfig::from_scene(scene).map_err(|e| match e {
+        DrrError::InfiniteRuns => SceneError::new_err(format!(
+            "{label}: run_law = \"infinite\": straight swimmers never reorient, so D_rr is not \
+             defined; use run_law=\"fixed\" or \"exponential\" (or stir.run with a [measure.msd] scene)"
+        )),
+        DrrError::ThreadPool(e) => stir_err(e),
+        e => SceneError::new_err(format!("{label}: {e}")),
+    })
+}
+
+// ---------------------------------------------------------------------------------------------
+// Results as dicts.
+
+/// A standard error, `None` when undefined (fewer than two samples), as the CSV leaves it
+/// empty.
+fn se(x: f64) -> Option<f64> {
+    x.is_finite().then_some(x)
+}
+
+fn est<'py>(d: &Bound<'py, PyDict>, name: &str, e: &Estimate) -> PyResult<()> {
+    d.set_item(name, e.value)?;
+    d.set_item(format!("{name}_stderr"), se(e.stderr))?;
+    Ok(())
+}
+
+fn drr_dict<'py>(py: Python<'py>, cfg: &DrrConfig, r: &DrrResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let m = &cfg.model;
+    est(&d, "ratio", &r.ratio)?;
+    est(&d, "d", &r.d)?;
+    est(&d, "single_run_ratio", &r.single_run_ratio)?;
+    est(&d, "correlation_ratio", &r.correlation_ratio)?;
+    d.set_item("d_bulk", r.d_bulk)?;
+    d.set_item(
+        "lag_ratios",
+        r.lag_ratios.iter().map(|e| e.value).collect::<Vec<f64>>(),
+    )?;
+    d.set_item(
+        "lag_ratios_stderr",
+        r.lag_ratios
+            .iter()
+            .map(|e| if e.stderr.is_finite() { e.stderr } else { f64::NAN })
+            .collect::<Vec<f64>>(),
+    )?;
+    d.set_item("chain", r.chain)?;
+    d.set_item("samples", r.samples)?;
+    d.set_item("runs", r.runs)?;
+    d.set_item("excluded_runs", r.excluded_runs)?;
+    d.set_item("wall_s", r.wall_s)?;
+    d.set_item("lam", m.run_law.mean())?;
+    d.set_item("box", m.domain.side())?;
+    d.set_item("bc", m.domain.boundary().name())?;
+    d.set_item("run_law", m.run_law.name())?;
+    d.set_item("tumble", m.tumble.label())?;
+    d.set_item("beta", m.swimmer.beta)?;
+    d.set_item("exclusion", m.exclusion)?;
+    d.set_item("density", m.density)?;
+    d.set_item("seed", cfg.exec.seed)?;
+    Ok(d)
+}
+
+fn split_dict<'py>(
+    py: Python<'py>,
+    cfg: &SplitConfig,
+    r: &SplitResult,
+) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    est(&d, "d_total", &r.d_total)?;
+    est(&d, "d_rr", &r.d_rr)?;
+    est(&d, "d_entr", &r.d_entr)?;
+    est(&d, "residual", &r.residual)?;
+    est(&d, "near_part", &r.near_part)?;
+    d.set_item("chain", r.chain)?;
+    d.set_item("samples", r.samples)?;
+    d.set_item("near_runs", r.near_runs)?;
+    d.set_item("trapped_runs", r.trapped_runs)?;
+    d.set_item("steps", r.steps)?;
+    d.set_item("inside_body", r.inside_body)?;
+    d.set_item("wall_s", r.wall_s)?;
+    d.set_item("beta", cfg.model.swimmer.beta)?;
+    d.set_item("lam", cfg.model.run_law.mean())?;
+    d.set_item("near_radius", cfg.near_radius)?;
+    d.set_item("tolerance", cfg.tolerance)?;
+    d.set_item("seed", cfg.exec.seed)?;
+    Ok(d)
+}
+
+fn pdf_dict<'py>(py: Python<'py>, p: &PdfPrediction) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let mut cols: [Vec<f64>; 6] = Default::default();
+    for tp in &p.times {
+        for r in &tp.rows {
+            cols[0].push(tp.t);
+            cols[1].push(r.x);
+            cols[2].push(r.exceed.value);
+            cols[3].push(r.exceed.stderr);
+            cols[4].push(r.density.value);
+            cols[5].push(r.density.stderr);
+        }
+    }
+    for (name, c) in ["t", "x", "p_x", "p_x_stderr", "density", "density_stderr"]
+        .iter()
+        .zip(cols)
+    {
+        d.set_item(*name, c)?;
+    }
+    let times = PyList::empty(py);
+    for tp in &p.times {
+        let t = PyDict::new(py);
+        t.set_item("t", tp.t)?;
+        est(&t, "var_x", &tp.var_x)?;
+        t.set_item("q", tp.q.clone())?;
+        t.set_item(
+            "log_phi",
+            tp.log_phi.iter().map(|e| e.value).collect::<Vec<f64>>(),
+        )?;
+        t.set_item(
+            "log_phi_stderr",
+            tp.log_phi.iter().map(|e| e.stderr).collect::<Vec<f64>>(),
+        )?;
+        t.set_item("samples", tp.samples)?;
+        t.set_item("runs", tp.runs)?;
+        t.set_item("excluded_runs", tp.excluded_runs)?;
+        times.append(t)?;
+    }
+    d.set_item("times", times)?;
+    d.set_item("wall_s", p.wall_s)?;
+    Ok(d)
+}
+
+// ---------------------------------------------------------------------------------------------
+// The estimators.
+
+/// Run the D_rr estimate of `cfg` (interruptible, GIL released).
+fn run_drr(py: Python<'_>, cfg: &DrrConfig, cb: Option<&Bound<'_, PyAny>>) -> PyResult<DrrResult> {
+    let tracker = Tracker::default();
+    let d = Driver::new(cfg.exec.threads)
+        .map_err(stir_err)?
+        .progress(&tracker);
+    d.expect(cost::drr_blocks(cfg));
+    blocking(py, &tracker, cb, &|| d.halt(), || estimate_drr_on(cfg, &d, 0))
+}
+
+fn run_split(
+    py: Python<'_>,
+    cfg: &SplitConfig,
+    cb: Option<&Bound<'_, PyAny>>,
+) -> PyResult<SplitResult> {
+    let tracker = Tracker::default();
+    let d = Driver::new(cfg.exec.threads)
+        .map_err(stir_err)?
+        .progress(&tracker);
+    d.expect(cost::stop_blocks(&cfg.stop));
+    blocking(py, &tracker, cb, &|| d.halt(), || estimate_split_on(cfg, &d, 0))
+}
+
+/// `stir.drr(**kw)`: the fast D_rr estimate (see `stir/__init__.py` for the keywords).
+#[pyfunction]
+#[pyo3(signature = (**kw))]
+fn drr<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
+    let label = "stir.drr()";
+    let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
+    let model = ModelKw::take(&kw)?;
+    let lam = kw.qty("lam")?;
+    let bc = bc_name(kw.string("bc")?, label)?;
+    let side = kw.qty("box")?;
+    let force = kw.flag("force")?;
+    let cb = kw.callback()?;
+    kw.finish()?;
+    let raw = model.raw_scene("drr", model.lambda(lam), bc, side, label)?;
+    let scene = validate(raw, label)?;
+    let cfg = drr_config(&scene, label)?;
+    gate(&cost::estimate_drr(&cfg), force, label)?;
+    let r = run_drr(py, &cfg, cb.as_ref())?;
+    let d = drr_dict(py, &cfg, &r)?;
+    d.set_item("csv", String::from_utf8_lossy(&drr_csv(&scene, &cfg, &r)?).to_string())?;
+    Ok(d)
+}
+
+/// `drr.csv`'s bytes (the CLI's `stir drr --csv`), with the physical columns when the scene
+/// has units.
+fn drr_csv(scene: &Scene, cfg: &DrrConfig, r: &DrrResult) -> PyResult<Vec<u8>> {
+    let csv = stir::output::csv_of(&[DrrRow::new(cfg, r)]).map_err(stir_err)?;
+    match scene.units {
+        None => Ok(csv),
+        Some(u) => u.drr_csv(&[r], &csv).map_err(stir_err),
+    }
+}
+
+/// `stir.split(**kw)`: the entrainment–reorientation split in open space.
+#[pyfunction]
+#[pyo3(signature = (**kw))]
+fn split<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
+    let label = "stir.split()";
+    let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
+    let model = ModelKw::take(&kw)?;
+    let lam = kw.qty("lam")?;
+    let near_radius = kw.qty("near_radius")?;
+    let tolerance = kw.num("tolerance")?;
+    let force = kw.flag("force")?;
+    let cb = kw.callback()?;
+    kw.finish()?;
+    let lambda = match (&lam, &model.preset) {
+        (Some(l), _) => Some(l.clone()),
+        (None, Some(_)) => None,
+        (None, None) => Some(100.0.into()),
+    };
+    let mut raw = model.raw_scene("split", lambda, BcName::Unbounded, None, label)?;
+    raw.effects.near_field = Some(RawNearField {
+        radius: near_radius,
+        tolerance,
+    });
+    let scene = validate(raw, label)?;
+    let cfg = SplitConfig::from_scene(&scene);
+    gate(&cost::estimate_split(&cfg, 1), force, label)?;
+    let r = run_split(py, &cfg, cb.as_ref())?;
+    split_dict(py, &cfg, &r)
+}
+
+/// `stir.pdf(**kw)`: the time-free prediction of the displacement distribution.
+#[pyfunction]
+#[pyo3(signature = (**kw))]
+fn pdf<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
+    let label = "stir.pdf()";
+    let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
+    let mut model = ModelKw::take(&kw)?;
+    let lam = kw.qty("lam")?;
+    let side = kw.qty("box")?;
+    let t = kw.qty_list("t")?;
+    let x = kw.qty_list("x")?;
+    let horizon = kw.qty("horizon")?;
+    let force = kw.flag("force")?;
+    let cb = kw.callback()?;
+    kw.finish()?;
+    let Some(t) = t.filter(|t| !t.is_empty()) else {
+        return Err(SceneError::new_err(format!(
+            "{label}: t: at least one output time is required (time, ≥ 0)"
+        )));
+    };
+    // As `stir pdf`: the density is 1e-6 unless given, samples 2e5 unless given.
+    if model.density.is_none() && model.volume_fraction.is_none() && model.swimmers.is_none() {
+        model.density = Some(1e-6.into());
+    }
+    model.samples = Some(model.samples.unwrap_or(DEFAULT_PDF_SAMPLES));
+    model.rel_error = None;
+    let (bc, side) = match side {
+        Some(l) => (BcName::Periodic, Some(l)),
+        None => (BcName::Unbounded, None),
+    };
+    let lambda = match (&lam, &model.preset) {
+        (Some(l), _) => Some(l.clone()),
+        (None, Some(_)) => None,
+        (None, None) => Some(100.0.into()),
+    }
+    .filter(|_| model.run_law != Some(RunLawName::Infinite));
+    let raw = model.raw_scene("pdf", lambda, bc, side, label)?;
+    let scene = validate(raw, label)?;
+    let values = |key: &str, v: &[RawQuantity], kind: Kind| -> PyResult<Vec<f64>> {
+        v.iter()
+            .map(|q| scene::validate::quantity_in(scene.units, q, kind, label, key))
+            .collect::<Result<Vec<f64>, _>>()
+            .map_err(scene_err)
+    };
+    let mut times = values("t", &t, Kind::Time)?;
+    for &t in &times {
+        if !(t.is_finite() && (0.0..=1e12).contains(&t)) {
+            return Err(SceneError::new_err(format!(
+                "{label}: t = {t}: each time must be a finite number in [0, 1e12]"
+            )));
+        }
+    }
+    times.sort_by(f64::total_cmp);
+    times.dedup();
+    let t_last = *times.last().unwrap_or(&0.0);
+    let horizon = match &horizon {
+        Some(h) => values("horizon", std::slice::from_ref(h), Kind::Time)?[0],
+        None => t_last,
+    };
+    if !(horizon.is_finite() && horizon >= t_last && horizon <= 1e12) {
+        return Err(SceneError::new_err(format!(
+            "{label}: horizon = {horizon}: must be a finite number ≥ the last t (and ≤ 1e12)"
+        )));
+    }
+    let thresholds = match &x {
+        Some(x) => {
+            let xs = values("x", x, Kind::Length)?;
+            if let Some(x) = xs.iter().find(|x| !(x.is_finite() && **x > 0.0 && **x <= 1e12)) {
+                return Err(SceneError::new_err(format!(
+                    "{label}: x = {x}: each threshold must be a finite number in (0, 1e12]"
+                )));
+            }
+            Some(xs)
+        }
+        None => None,
+    };
+    let samples = match scene.measures.drr.map(|d| d.stop) {
+        Some(DrrStop::Samples(n)) => n,
+        _ => DEFAULT_PDF_SAMPLES as u64,
+    };
+    let cfg = PdfPredictConfig {
+        model: Model::from_scene(&scene),
+        params: PdfPredictParams {
+            times,
+            horizon,
+            samples,
+            thresholds,
+        },
+        exec: Exec::from_scene(&scene),
+    };
+    stir::estimate::pdf::check(&cfg).map_err(|e| SceneError::new_err(format!("{label}: {e}")))?;
+    gate(&cost::estimate_pdf_predict(&cfg), force, label)?;
+    let tracker = Tracker::default();
+    let d = Driver::new(cfg.exec.threads)
+        .map_err(stir_err)?
+        .progress(&tracker);
+    d.expect(stir::estimate::pdf::units(&cfg));
+    let p = blocking(py, &tracker, cb.as_ref(), &|| d.halt(), || {
+        stir::estimate::pdf::predict_on(&cfg, &d)
+    })?
+    .ok_or_else(|| StirError::new_err("the prediction was interrupted before every block ran"))?;
+    pdf_dict(py, &p)
+}
+
+/// Samples per output time of `stir.pdf` by default (as `stir pdf`).
+const DEFAULT_PDF_SAMPLES: i64 = 200_000;
+
+// ---------------------------------------------------------------------------------------------
+// Scenes and runs.
+
+/// A validated scene (schema v1). Build it with `Scene.from_toml`, `Scene.from_dict` or
+/// `stir.quickstart()`.
+#[pyclass(name = "Scene", module = "stir._stir", frozen)]
+#[derive(Clone)]
+struct PyScene {
+    inner: Scene,
+}
+
+/// The label of the embedded quickstart scene (as the binary names it).
+const EMBEDDED: &str = "scenarios/quickstart.toml (embedded)";
+/// The scene `stir run` uses when no file is given.
+const QUICKSTART: &str = include_str!("../../scenarios/quickstart.toml");
+
+#[pymethods]
+impl PyScene {
+    /// Parse and validate TOML text; `label` names it in error messages.
+    #[staticmethod]
+    #[pyo3(signature = (text, label = "<string>"))]
+    fn from_toml_text(text: &str, label: &str) -> PyResult<PyScene> {
+        scene::parse_str(text, label)
+            .map(|inner| PyScene { inner })
+            .map_err(scene_err)
+    }
+
+    /// Read and validate the scene file at `path`.
+    #[staticmethod]
+    fn from_toml_file(path: PathBuf) -> PyResult<PyScene> {
+        scene::load(&path)
+            .map(|inner| PyScene { inner })
+            .map_err(scene_err)
+    }
+
+    /// Validate a scene given as nested dicts (the TOML tables), labelled `label`.
+    #[staticmethod]
+    #[pyo3(signature = (tables, label = "<dict>"))]
+    fn from_dict(tables: &Bound<'_, PyDict>, label: &str) -> PyResult<PyScene> {
+        let table = to_table(tables, label, "")?;
+        let text = toml::to_string(&table).map_err(|e| {
+            SceneError::new_err(format!("{label}: cannot be written as TOML: {e}"))
+        })?;
+        Self::from_toml_text(&text, label)
+    }
+
+    /// The resolved scene as TOML, every default written out; it parses back to an equal
+    /// scene.
+    fn to_toml(&self) -> String {
+        scene::to_toml(&self.inner, STIR_VERSION)
+    }
+
+    /// A copy with `[run] seed` and `threads` replaced (checked by the scene's rules).
+    #[pyo3(signature = (seed = None, threads = None))]
+    fn with_run(&self, seed: Option<i64>, threads: Option<i64>) -> PyResult<PyScene> {
+        let mut inner = self.inner.clone();
+        inner.settings =
+            scene::validate::override_run(inner.settings, seed, threads, "Scene.with_run()")
+                .map_err(scene_err)?;
+        Ok(PyScene { inner })
+    }
+
+    /// `name`.
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name.clone()
+    }
+
+    /// `[run] seed`.
+    #[getter]
+    fn seed(&self) -> u64 {
+        self.inner.settings.seed
+    }
+
+    /// `[run] threads` (0 = all cores).
+    #[getter]
+    fn threads(&self) -> usize {
+        self.inner.settings.threads
+    }
+
+    /// The `[measure.*]` tables the scene has.
+    #[getter]
+    fn measures(&self) -> Vec<&'static str> {
+        let m = &self.inner.measures;
+        let mut v = Vec::new();
+        if m.drr.is_some() {
+            v.push("drr");
+        }
+        if m.scan.is_some() {
+            v.push("scan");
+        }
+        if m.split.is_some() {
+            v.push("split");
+        }
+        if m.msd.is_some() {
+            v.push("msd");
+        }
+        v
+    }
+
+    fn __eq__(&self, other: &PyScene) -> bool {
+        self.inner == other.inner
+    }
+
+    fn __repr__(&self) -> String {
+        format!(
+            "Scene(name={:?}, measures={:?}, seed={})",
+            self.inner.name,
+            self.measures(),
+            self.inner.settings.seed
+        )
+    }
+}
+
+/// Nested dicts as a TOML table (keys must be strings; values numbers, strings, booleans,
+/// lists and dicts).
+fn to_table(d: &Bound<'_, PyDict>, label: &str, path: &str) -> PyResult<toml::Table> {
+    let mut t = toml::Table::new();
+    for (k, v) in d.iter() {
+        let k: String = k.extract().map_err(|_| {
+            SceneError::new_err(format!("{label}: {path}: keys must be strings"))
+        })?;
+        let key = if path.is_empty() {
+            k.clone()
+        } else {
+            format!("{path}.{k}")
+        };
+        t.insert(k, to_value(&v, label, &key)?);
+    }
+    Ok(t)
+}
+
+fn to_value(v: &Bound<'_, PyAny>, label: &str, key: &str) -> PyResult<toml::Value> {
+    if v.is_instance_of::<PyBool>() {
+        return Ok(toml::Value::Boolean(v.extract()?));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return Ok(toml::Value::Integer(v.extract()?));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        return Ok(toml::Value::Float(v.extract()?));
+    }
+    if v.is_instance_of::<PyString>() {
+        return Ok(toml::Value::String(v.extract()?));
+    }
+    if let Ok(d) = v.cast::<PyDict>() {
+        return Ok(toml::Value::Table(to_table(d, label, key)?));
+    }
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        let mut a = Vec::new();
+        for x in v.try_iter()? {
+            a.push(to_value(&x?, label, key)?);
+        }
+        return Ok(toml::Value::Array(a));
+    }
+    Err(SceneError::new_err(format!(
+        "{label}: {key}: a {} is not a TOML value (use numbers, strings, booleans, lists, dicts)",
+        v.get_type().name()?
+    )))
+}
+
+/// `stir.quickstart()`: the embedded quickstart scene (`scenarios/quickstart.toml`).
+#[pyfunction]
+fn quickstart() -> PyResult<PyScene> {
+    PyScene::from_toml_text(QUICKSTART, EMBEDDED)
+}
+
+/// `stir.run(scene, **kw)`: every measure of a scene (`[measure.drr]`, `[measure.split]`,
+/// `[measure.msd]`); writes the output set into `out` when given.
+#[pyfunction]
+#[pyo3(signature = (scene, **kw))]
+fn run<'py>(
+    py: Python<'py>,
+    scene: &PyScene,
+    kw: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let label = "stir.run()";
+    let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
+    let out_dir: Option<PathBuf> = match kw.take("out")? {
+        Some(v) => Some(v.extract()?),
+        None => None,
+    };
+    let overwrite = kw.flag("overwrite")?;
+    let seed = kw.count("seed")?;
+    let threads = kw.count("threads")?;
+    let force = kw.flag("force")?;
+    let cb = kw.callback()?;
+    kw.finish()?;
+    let mut scene = scene.inner.clone();
+    scene.settings = scene::validate::override_run(scene.settings, seed, threads, label)
+        .map_err(scene_err)?;
+    let m = &scene.measures;
+    if m.scan.is_some() {
+        return Err(SceneError::new_err(format!(
+            "{label}: [measure.scan] is not run from Python yet; use the `stir run` binary or a \
+             loop over stir.drr"
+        )));
+    }
+    let drr_cfg = match m.drr {
+        Some(_) => Some(drr_config(&scene, label)?),
+        None => None,
+    };
+    let split_cfgs = m
+        .split
+        .as_ref()
+        .map(|_| stir::estimate::split::configs_of_scene(&scene));
+    let mut work = cost::estimate_scene(&scene);
+    if let Some(configs @ [first, ..]) = split_cfgs.as_deref() {
+        work = work.plus(cost::estimate_split(first, configs.len()));
+    }
+    gate(&work, force, label)?;
+    let mut out = match &out_dir {
+        Some(dir) => Some(stir::output::OutputSet::open_with(dir, overwrite).map_err(stir_err)?),
+        None => None,
+    };
+    let result = PyDict::new(py);
+    result.set_item("name", scene.name.clone())?;
+    result.set_item("seed", scene.settings.seed)?;
+    if let Some(cfg) = &drr_cfg {
+        let r = run_drr(py, cfg, cb.as_ref())?;
+        if let Some(o) = out.as_mut() {
+            o.write("drr.csv", &drr_csv(&scene, cfg, &r)?).map_err(stir_err)?;
+        }
+        result.set_item("drr", drr_dict(py, cfg, &r)?)?;
+    }
+    if let Some(configs) = &split_cfgs {
+        let list = PyList::empty(py);
+        for cfg in configs {
+            let r = run_split(py, cfg, cb.as_ref())?;
+            list.append(split_dict(py, cfg, &r)?)?;
+        }
+        result.set_item("split", list)?;
+    }
+    if m.msd.is_some() {
+        let r = run_msd(py, &scene, cb.as_ref())?;
+        if let Some(o) = out.as_mut() {
+            stir::measure::stage_outputs(&scene, &r, o).map_err(stir_err)?;
+        }
+        result.set_item("msd", msd_dict(py, &r)?)?;
+    } else if let Some(o) = out.as_mut() {
+        let toml = scene::to_toml(&scene, STIR_VERSION);
+        o.write("scene.toml", toml.as_bytes()).map_err(stir_err)?;
+    }
+    if let Some(o) = out {
+        let toml = scene::to_toml(&scene, STIR_VERSION);
+        o.commit(&stir::output::manifest(&scene.name, scene.settings.seed, &toml))
+            .map_err(stir_err)?;
+    }
+    Ok(result)
+}
+
+/// `[measure.msd]` of `scene` on the engine: a realization in flight when Ctrl-C comes
+/// finishes (the engine's event loop watches only the binary's signal flag); none starts
+/// after it.
+fn run_msd(
+    py: Python<'_>,
+    scene: &Scene,
+    cb: Option<&Bound<'_, PyAny>>,
+) -> PyResult<stir::engine::MsdResult> {
+    let msd = scene
+        .measures
+        .msd
+        .as_ref()
+        .ok_or_else(|| SceneError::new_err("the scene has no [measure.msd]"))?;
+    let spec = stir::engine::RunRange {
+        seed: scene.settings.seed,
+        threads: scene.settings.threads,
+        quiet: true,
+        range: 0..msd.realizations,
+    };
+    let sup = stir::engine::Supervisor::new(&scene.name);
+    let stop = AtomicBool::new(false);
+    let tracker = Tracker::default();
+    stir::driver::Progress::expect(&tracker, msd.realizations);
+    let on_done = |_: &stir::engine::RealizationSums, _: f64| {
+        stir::driver::Progress::advance(&tracker, 1);
+        if stop.load(Ordering::Relaxed) {
+            Err(())
+        } else {
+            Ok(())
+        }
+    };
+    let run = blocking(
+        py,
+        &tracker,
+        cb,
+        &|| stop.store(true, Ordering::Relaxed),
+        || stir::engine::run_supervised(scene, &spec, &sup, on_done),
+    )?
+    .map_err(|e| SceneError::new_err(e.to_string()))?;
+    let per = run.done.into_iter().map(|(s, _)| s).collect();
+    Ok(stir::engine::MsdResult::assemble(run.meta, per))
+}
+
+fn msd_dict<'py>(py: Python<'py>, r: &stir::engine::MsdResult) -> PyResult<Bound<'py, PyDict>> {
+    let d = PyDict::new(py);
+    let col = |f: &dyn Fn(&stir::engine::MsdPoint) -> f64| -> Vec<f64> {
+        r.points.iter().map(f).collect()
+    };
+    d.set_item("t", col(&|p| p.t))?;
+    d.set_item("msd", col(&|p| p.msd))?;
+    d.set_item("msd_stderr", col(&|p| p.msd_stderr.unwrap_or(f64::NAN)))?;
+    d.set_item("msd_x", col(&|p| p.msd_x))?;
+    d.set_item("msd_y", col(&|p| p.msd_y))?;
+    d.set_item("msd_z", col(&|p| p.msd_z))?;
+    d.set_item(
+        "samples",
+        r.points.iter().map(|p| p.samples).collect::<Vec<u64>>(),
+    )?;
+    let fit = |f: &Option<stir::engine::DiffusivityFit>| -> PyResult<Option<Bound<'py, PyDict>>> {
+        let Some(f) = f else { return Ok(None) };
+        let x = PyDict::new(py);
+        x.set_item("d", f.d)?;
+        x.set_item("d_stderr", f.d_stderr)?;
+        x.set_item("intercept", f.intercept)?;
+        x.set_item("t_min", f.t_min)?;
+        x.set_item("t_max", f.t_max)?;
+        x.set_item("points", f.points)?;
+        Ok(Some(x))
+    };
+    d.set_item("fit", fit(&r.fit)?)?;
+    let effects = PyDict::new(py);
+    for (name, f) in &r.effect_fits {
+        effects.set_item(name, fit(f)?)?;
+    }
+    d.set_item("effect_fits", effects)?;
+    d.set_item("d_bulk", r.meta.d_bulk)?;
+    d.set_item("ratio", r.ratio())?;
+    d.set_item("ratio_stderr", r.ratio_stderr())?;
+    d.set_item("realizations", r.realizations)?;
+    d.set_item("planned", r.meta.planned)?;
+    d.set_item("wall_s", r.meta.wall_s)?;
+    d.set_item("side", r.meta.side)?;
+    d.set_item("swimmers", r.meta.swimmers)?;
+    d.set_item("tracers", r.meta.tracers)?;
+    let counters: BTreeMap<String, u64> = r.counters.0.clone();
+    d.set_item("counters", counters)?;
+    d.set_item("summary", r.summary_text())?;
+    Ok(d)
+}
+
+/// The native module `stir._stir`.
+#[pymodule]
+fn _stir(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add("SceneError", py.get_type::<SceneError>())?;
+    m.add("TooMuchWork", py.get_type::<TooMuchWork>())?;
+    m.add("StirError", py.get_type::<StirError>())?;
+    m.add("__version__", STIR_VERSION)?;
+    m.add(
+        "SIMD_PATH",
+        stir::simd::SimdPath::detect().name().to_string(),
+    )?;
+    m.add_class::<PyScene>()?;
+    m.add_function(wrap_pyfunction!(drr, m)?)?;
+    m.add_function(wrap_pyfunction!(split, m)?)?;
+    m.add_function(wrap_pyfunction!(pdf, m)?)?;
+    m.add_function(wrap_pyfunction!(quickstart, m)?)?;
+    m.add_function(wrap_pyfunction!(run, m)?)?;
+    Ok(())
+}
