@@ -75,7 +75,10 @@ fn stir_err(e: impl std::fmt::Display) -> PyErr {
 
 /// A cost refusal as `TooMuchWork`.
 fn gate(estimate: &cost::WorkEstimate, force: bool, label: &str) -> PyResult<()> {
-    cost::check(estimate, force, label).map_err(|e| TooMuchWork::new_err(e.to_string()))
+    cost::check(estimate, force, label).map_err(|e| {
+        // The library's message, with the Python spelling of the override.
+        TooMuchWork::new_err(e.to_string().replace("run with --force", "pass force=True"))
+    })
 }
 
 // ---------------------------------------------------------------------------------------------
