@@ -373,6 +373,10 @@ const KEYS: &[(&str, &str)] = &[
     ("measure.drr.max_samples", "max_samples"),
     ("measure.drr", "samples/rel_error"),
     ("measure.drr.chain", "chain"),
+    ("measure.scan.lambda_over_box", "values/x_from/x_to/points"),
+    ("measure.scan.lambda", "values/x_from/x_to/points"),
+    ("measure.scan.boxes", "box"),
+    ("measure.scan.bcs", "bc"),
     ("run.seed", "seed"),
     ("run.threads", "threads"),
 ];
@@ -910,6 +914,155 @@ fn pdf<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<
     pdf_dict(py, &p)
 }
 
+/// `stir.scan(**kw)`: D/D_bulk against λ/L (boxes) or λ (open space), as `stir scan`.
+#[pyfunction]
+#[pyo3(signature = (**kw))]
+fn scan<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
+    use stir::scene::raw::{RawScan, RawTimes};
+    let label = "stir.scan()";
+    let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
+    let model = ModelKw::take(&kw)?;
+    let boxes = kw.qty_list("box")?.unwrap_or_default();
+    let bcs: Vec<BcName> = match kw.take("bc")? {
+        None => vec![BcName::Periodic, BcName::Antipodal],
+        Some(v) => {
+            let names: Vec<String> = if v.is_instance_of::<PyString>() {
+                vec![v.extract()?]
+            } else {
+                v.extract()
+                    .map_err(|_| kw.value_error("bc", &v, "must be a name or a list of names"))?
+            };
+            names
+                .into_iter()
+                .map(|n| bc_name(Some(n), label))
+                .collect::<PyResult<_>>()?
+        }
+    };
+    let values: Option<Vec<f64>> = match kw.take("values")? {
+        None => None,
+        Some(v) => Some(
+            v.extract()
+                .map_err(|_| kw.value_error("values", &v, "must be a sequence of numbers"))?,
+        ),
+    };
+    let from = kw.num("x_from")?.unwrap_or(0.01);
+    let to = kw.num("x_to")?.unwrap_or(10.0);
+    let points = kw.count("points")?.unwrap_or(13);
+    let force = kw.flag("force")?;
+    let cb = kw.callback()?;
+    kw.finish()?;
+    let grid = match values {
+        Some(v) => RawTimes::list(&v),
+        None => {
+            if !(from.is_finite() && from > 0.0) {
+                return Err(SceneError::new_err(format!(
+                    "{label}: x_from = {from}: must be a finite number > 0"
+                )));
+            }
+            if !(to.is_finite() && to >= from) {
+                return Err(SceneError::new_err(format!(
+                    "{label}: x_to = {to}: must be a finite number ≥ x_from = {from}"
+                )));
+            }
+            if !(1..=scene::validate::MAX_GRID_POINTS).contains(&points) {
+                return Err(SceneError::new_err(format!(
+                    "{label}: points = {points}: must be an integer in [1, {}]",
+                    scene::validate::MAX_GRID_POINTS
+                )));
+            }
+            RawTimes::log(from, to, points)
+        }
+    };
+    let boxed = !boxes.is_empty();
+    // The run length is a placeholder every point replaces; infinite runs have none.
+    let lambda = (model.run_law != Some(RunLawName::Infinite)).then_some(1.0.into());
+    let (bc, side) = if boxed {
+        (bcs.first().copied().unwrap_or(BcName::Periodic), Some(boxes[0].clone()))
+    } else {
+        (BcName::Unbounded, None)
+    };
+    let mut raw = model.raw_scene("scan", lambda, bc, side, label)?;
+    raw.measure.scan = Some(if boxed {
+        RawScan {
+            lambda_over_box: Some(grid),
+            boxes: Some(boxes),
+            bcs: Some(bcs),
+            lambda: None,
+        }
+    } else {
+        RawScan {
+            lambda: Some(grid),
+            ..Default::default()
+        }
+    });
+    let scene = validate(raw, label)?;
+    let sweep = scene
+        .measures
+        .scan
+        .clone()
+        .ok_or_else(|| StirError::new_err("the sweep is missing after validation"))?;
+    let base = drr_config(&scene, label)?;
+    gate(&cost::estimate_sweep(&base, &sweep), force, label)?;
+    let tracker = Tracker::default();
+    let d = Driver::new(base.exec.threads)
+        .map_err(stir_err)?
+        .progress(&tracker);
+    let n = stir::estimate::scan::sweep_configs(&base, &sweep).len() as u64;
+    d.expect(n * stir::estimate::drr::first_expectation(&base.stop));
+    let results = blocking(py, &tracker, cb.as_ref(), &|| d.halt(), || {
+        stir::estimate::scan::run_sweep_on(&base, &sweep, &d)
+    })?;
+    let rows: Vec<DrrRow> = results.iter().map(|(c, r)| DrrRow::new(c, r)).collect();
+    let out = PyDict::new(py);
+    let x: Vec<f64> = results
+        .iter()
+        .map(|(c, _)| {
+            let m = &c.model;
+            match m.domain.side() {
+                Some(l) if boxed => m.run_law.mean() / l,
+                _ => m.run_law.mean() / m.swimmer.radius,
+            }
+        })
+        .collect();
+    out.set_item("x", x)?;
+    out.set_item("lam", rows.iter().map(|r| r.lambda).collect::<Vec<f64>>())?;
+    out.set_item(
+        "box",
+        rows.iter()
+            .map(|r| r.box_side.unwrap_or(f64::INFINITY))
+            .collect::<Vec<f64>>(),
+    )?;
+    out.set_item("bc", rows.iter().map(|r| r.bc.clone()).collect::<Vec<String>>())?;
+    let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
+    out.set_item("ratio", rows.iter().map(|r| r.ratio).collect::<Vec<f64>>())?;
+    out.set_item(
+        "ratio_stderr",
+        rows.iter().map(|r| nan(r.ratio_stderr)).collect::<Vec<f64>>(),
+    )?;
+    out.set_item(
+        "single_run_ratio",
+        rows.iter().map(|r| r.single_run_ratio).collect::<Vec<f64>>(),
+    )?;
+    out.set_item(
+        "single_run_ratio_stderr",
+        rows.iter()
+            .map(|r| nan(r.single_run_ratio_stderr))
+            .collect::<Vec<f64>>(),
+    )?;
+    out.set_item("d", rows.iter().map(|r| r.d).collect::<Vec<f64>>())?;
+    out.set_item(
+        "d_stderr",
+        rows.iter().map(|r| nan(r.d_stderr)).collect::<Vec<f64>>(),
+    )?;
+    out.set_item("d_bulk", rows.iter().map(|r| r.d_bulk).collect::<Vec<f64>>())?;
+    out.set_item("chain", rows.iter().map(|r| r.chain).collect::<Vec<u32>>())?;
+    out.set_item("samples", rows.iter().map(|r| r.samples).collect::<Vec<u64>>())?;
+    out.set_item("wall_s", rows.iter().map(|r| r.wall_s).collect::<Vec<f64>>())?;
+    let csv = stir::output::csv_of(&rows).map_err(stir_err)?;
+    out.set_item("csv", String::from_utf8_lossy(&csv).to_string())?;
+    Ok(out)
+}
+
 /// Samples per output time of `stir.pdf` by default (as `stir pdf`).
 const DEFAULT_PDF_SAMPLES: i64 = 200_000;
 
@@ -1270,6 +1423,7 @@ fn _stir(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(drr, m)?)?;
     m.add_function(wrap_pyfunction!(split, m)?)?;
     m.add_function(wrap_pyfunction!(pdf, m)?)?;
+    m.add_function(wrap_pyfunction!(scan, m)?)?;
     m.add_function(wrap_pyfunction!(quickstart, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
     Ok(())

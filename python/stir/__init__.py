@@ -34,6 +34,7 @@ __all__ = [
     "MsdTable",
     "PdfResult",
     "RunResult",
+    "ScanResult",
     "Scene",
     "SceneError",
     "SplitResult",
@@ -43,6 +44,7 @@ __all__ = [
     "pdf",
     "quickstart",
     "run",
+    "scan",
     "split",
 ]
 
@@ -135,6 +137,45 @@ class DrrResult:
         d["lag_ratios"] = np.asarray(d["lag_ratios"], dtype=float)
         d["lag_ratios_stderr"] = np.asarray(d["lag_ratios_stderr"], dtype=float)
         return cls(**d)
+
+
+@dataclass(frozen=True)
+class ScanResult:
+    """A sweep of the fast estimator (:func:`scan`): numpy arrays, one entry per point.
+
+    ``x`` = lam/L in boxes, lam/a in open space; ``lam`` (length), ``box`` (length; inf in
+    open space), ``bc``, ``ratio`` = D/D_bulk with ``ratio_stderr``, ``single_run_ratio``
+    with its stderr, ``d`` (length^2/time) with ``d_stderr``, ``d_bulk``, ``chain``,
+    ``samples``, ``wall_s`` (s); NaN marks an undefined standard error. ``csv`` is the
+    binary's scan.csv (the same bytes but ``wall_s``).
+    """
+
+    x: np.ndarray
+    lam: np.ndarray
+    box: np.ndarray
+    bc: np.ndarray
+    ratio: np.ndarray
+    ratio_stderr: np.ndarray
+    single_run_ratio: np.ndarray
+    single_run_ratio_stderr: np.ndarray
+    d: np.ndarray
+    d_stderr: np.ndarray
+    d_bulk: np.ndarray
+    chain: np.ndarray
+    samples: np.ndarray
+    wall_s: np.ndarray
+    csv: str = field(repr=False, default="")
+
+    _COLUMNS = (
+        "x", "lam", "box", "bc", "ratio", "ratio_stderr", "single_run_ratio",
+        "single_run_ratio_stderr", "d", "d_stderr", "d_bulk", "chain", "samples", "wall_s",
+    )
+
+    def to_pandas(self) -> Any:
+        """The sweep as a pandas DataFrame (needs pandas)."""
+        import pandas as pd  # type: ignore
+
+        return pd.DataFrame({c: getattr(self, c) for c in self._COLUMNS})
 
 
 @dataclass(frozen=True)
@@ -373,6 +414,59 @@ def drr(
         swimmers=swimmers, preset=preset,
     )
     return DrrResult._of(_stir.drr(progress=_callback(progress, "drr"), **kw))
+
+
+def scan(
+    *,
+    beta: Optional[float] = None,
+    box: Optional[Union[Quantity, Sequence[Quantity]]] = None,
+    bc: Union[str, Sequence[str]] = ("periodic", "antipodal"),
+    values: Optional[Sequence[float]] = None,
+    x_from: float = 0.01,
+    x_to: float = 10.0,
+    points: int = 13,
+    exclusion: Optional[Quantity] = None,
+    samples: Optional[Union[int, float]] = None,
+    rel_error: Optional[float] = None,
+    max_samples: Optional[Union[int, float]] = None,
+    chain: Union[str, int] = "auto",
+    seed: Optional[int] = None,
+    threads: int = 0,
+    force: bool = False,
+    radius: Optional[Quantity] = None,
+    speed: Optional[Quantity] = None,
+    run_law: Optional[str] = None,
+    tumble: Optional[str] = None,
+    density: Optional[Quantity] = None,
+    volume_fraction: Optional[Quantity] = None,
+    preset: Optional[str] = None,
+    progress: Progress = None,
+) -> ScanResult:
+    """Sweep D/D_bulk against lam/L in boxes (``box`` = one side or a list, each convention
+    of ``bc``) or against lam in open space (``box=None``), as ``stir scan``.
+
+    The points are ``values`` (lam/L with boxes, lam in open space) or ``points``
+    log-spaced values from ``x_from`` to ``x_to``. The other keywords are those of
+    :func:`drr`; ``samples`` or ``rel_error`` apply to every point.
+    """
+    if box is not None and isinstance(box, (int, float, str)):
+        box = [box]
+    if isinstance(bc, str):
+        bc = [bc]
+    kw = _kw(
+        beta=beta, box=None if box is None else list(box), bc=list(bc),
+        values=None if values is None else [float(v) for v in values], x_from=x_from,
+        x_to=x_to, points=points, exclusion=exclusion, samples=samples,
+        rel_error=rel_error, max_samples=max_samples, chain=chain, seed=seed,
+        threads=threads, force=force, radius=radius, speed=speed, run_law=run_law,
+        tumble=tumble, density=density, volume_fraction=volume_fraction, preset=preset,
+    )
+    d = _stir.scan(progress=_callback(progress, "scan"), **kw)
+    arrays = {k: np.asarray(d[k]) for k in ScanResult._COLUMNS}
+    for k in arrays:
+        if k not in ("bc", "chain", "samples"):
+            arrays[k] = arrays[k].astype(float)
+    return ScanResult(csv=d["csv"], **arrays)
 
 
 def split(

@@ -115,6 +115,24 @@ class RunResult:
     msd: Optional[MsdTable]
     out: Optional[str]
 
+class ScanResult:
+    x: np.ndarray
+    lam: np.ndarray
+    box: np.ndarray
+    bc: np.ndarray
+    ratio: np.ndarray
+    ratio_stderr: np.ndarray
+    single_run_ratio: np.ndarray
+    single_run_ratio_stderr: np.ndarray
+    d: np.ndarray
+    d_stderr: np.ndarray
+    d_bulk: np.ndarray
+    chain: np.ndarray
+    samples: np.ndarray
+    wall_s: np.ndarray
+    csv: str
+    def to_pandas(self) -> Any: ...
+
 class Scene:
     @classmethod
     def from_toml(cls, path_or_text: Union[str, os.PathLike[str]]) -> Scene: ...
@@ -156,6 +174,32 @@ def drr(
     preset: Optional[str] = ...,
     progress: Progress = ...,
 ) -> DrrResult: ...
+def scan(
+    *,
+    beta: Optional[float] = ...,
+    box: Optional[Union[Quantity, Sequence[Quantity]]] = ...,
+    bc: Union[str, Sequence[str]] = ...,
+    values: Optional[Sequence[float]] = ...,
+    x_from: float = ...,
+    x_to: float = ...,
+    points: int = ...,
+    exclusion: Optional[Quantity] = ...,
+    samples: Optional[Union[int, float]] = ...,
+    rel_error: Optional[float] = ...,
+    max_samples: Optional[Union[int, float]] = ...,
+    chain: Union[str, int] = ...,
+    seed: Optional[int] = ...,
+    threads: int = ...,
+    force: bool = ...,
+    radius: Optional[Quantity] = ...,
+    speed: Optional[Quantity] = ...,
+    run_law: Optional[str] = ...,
+    tumble: Optional[str] = ...,
+    density: Optional[Quantity] = ...,
+    volume_fraction: Optional[Quantity] = ...,
+    preset: Optional[str] = ...,
+    progress: Progress = ...,
+) -> ScanResult: ...
 def split(
     *,
     beta: Optional[float] = ...,
