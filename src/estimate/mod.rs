@@ -7,9 +7,11 @@
 
 pub mod chain;
 pub mod drr;
+mod drr_units;
 pub mod pdf;
 pub mod pdf_invert;
 mod pdf_sample;
 pub(crate) mod proposal;
 pub mod scan;
 pub mod split;
+pub mod split_capture;

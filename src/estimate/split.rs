@@ -46,13 +46,18 @@ use super::drr::{first_expectation, DrrError, BLOCK};
 use crate::domain::{segment_min_dist_sq, Domain};
 use crate::driver::{self, Driver, Exec};
 use crate::kernel::far_field::run_displacement;
-use crate::kernel::near_field::{drift_integrals, moving_tracer_displacement, off_surface};
+use crate::kernel::near_field::{
+    drift_integrals, moving_tracer_displacement, off_surface, ClosedRegion,
+};
 use crate::kernel::squirmer::Squirmer;
 use crate::model::Model;
 use crate::rng::{stream, Purpose};
 use crate::scene::{ChainLength, DrrStop, Scene};
 use crate::simd::{dispatch, Isa, Kernel, SimdPath};
 use crate::stats::{Estimate, PairTally, Tally};
+
+use super::split_capture::{Capture, CaptureCost};
+pub use super::split_capture::{CaptureChoice, CaptureWeights};
 
 /// How `D_entr` is computed: straight passes of length `length` over `ρ ∈ [0, rho_max]`
 /// (lengths, in units of the swimmer radius when built by [`EntrainmentSettings::default_for`]).
@@ -94,13 +99,17 @@ pub struct SplitConfig {
     pub entrainment: EntrainmentSettings,
     /// Seed and threads.
     pub exec: Exec,
+    /// The capture components of the chains' proposal ([`super::split_capture`]);
+    /// [`CaptureWeights::OFF`] is the natural-rate estimator.
+    pub capture: CaptureChoice,
 }
 
 impl SplitConfig {
     /// The split of a validated scene: its swimmer and laws as point dipoles in open space;
     /// the stopping rule and chain of `[measure.split]`, else of `[measure.drr]` (which the
     /// `stir split` flags fill), else the estimator's defaults; `R_near` and the tolerance of
-    /// its near field, else their defaults.
+    /// its near field, else their defaults; the capture weights by default
+    /// ([`CaptureChoice::Auto`]).
     pub fn from_scene(scene: &Scene) -> SplitConfig {
         let (stop, chain) = match (&scene.measures.split, &scene.measures.drr) {
             (Some(m), _) => (m.stop, m.chain),
@@ -122,6 +131,7 @@ impl SplitConfig {
             tolerance: nf.tolerance,
             entrainment: EntrainmentSettings::default_for(scene.swimmer.radius),
             exec: Exec::from_scene(scene),
+            capture: CaptureChoice::Auto,
         }
     }
 }
@@ -151,6 +161,18 @@ pub struct SplitResult {
     pub steps: u64,
     /// Sampled runs that would start with the tracer inside the body (left out of `D_total`).
     pub inside_body: u64,
+    /// The rides' share of `D_total`: the `|Δ_j|²` terms of the runs marked `trapped`.
+    pub d_ride: Estimate,
+    /// The lag terms `Δ_j·Δ_{j+l}` with a trapped run on either side.
+    pub d_ride_lag: Estimate,
+    /// The capture weights used.
+    pub capture: CaptureWeights,
+    /// Chains drawn by a capture component.
+    pub capture_drawn: u64,
+    /// Near-field integrations the capture components made (inverse runs of the draws and the
+    /// forward runs of their densities), and their steps (not in `near_runs`, `steps`).
+    pub capture_runs: u64,
+    pub capture_steps: u64,
     /// Wall time (s).
     pub wall_s: f64,
 }
@@ -162,26 +184,42 @@ pub struct SplitResult {
 /// `1/((ρ + a) ln((ρ_t + a)/a))` and a uniform azimuth. Multiple importance sampling with the
 /// balance heuristic: every sample's weight is `1/q` with `q` the whole mixture's density at
 /// the sampled chain.
+///
+/// With capture weights `w_c + w_s > 0` the mixture also has the capture components of
+/// [`super::split_capture`] with those weights; the tube and the radial components share the
+/// rest as 0.4 : 0.6.
 #[derive(Debug, Clone, Copy)]
 struct SplitProposal {
     base: Proposal,
     /// Weight of the tube component.
     w_tube: f64,
+    /// Weight of the radial components (`1 − w_tube − w_c − w_s`).
+    w_radial: f64,
     /// Tube radius `ρ_t` (length) and `ln((ρ_t + a)/a)`.
     rho_t: f64,
     log_norm: f64,
     a: f64,
+    /// The capture components, when on.
+    capture: Option<Capture>,
 }
 
 impl SplitProposal {
-    fn new(base: Proposal, near_radius: f64, a: f64) -> SplitProposal {
+    fn new(base: Proposal, near_radius: f64, a: f64, capture: Option<Capture>) -> SplitProposal {
         let rho_t = 2.0 * near_radius.max(a);
+        let w_cap = capture.map_or(0.0, |c| c.weight());
+        let w_tube = if capture.is_some() {
+            0.4 * (1.0 - w_cap)
+        } else {
+            0.4
+        };
         SplitProposal {
             base,
-            w_tube: 0.4,
+            w_tube,
+            w_radial: 1.0 - w_tube - w_cap,
             rho_t,
             log_norm: ((rho_t + a) / a).ln(),
             a,
+            capture,
         }
     }
 
@@ -225,19 +263,26 @@ impl SplitProposal {
 pub struct SplitTally {
     /// (total, rr) long-time integrands, jointly.
     long: PairTally,
+    /// The total's ride terms and ride lag terms ([`ride_parts`]).
+    ride: Tally,
+    ride_lag: Tally,
     near_runs: u64,
     trapped: u64,
     steps: u64,
     inside: u64,
+    capture: CaptureCost,
 }
 
 impl driver::Sums for SplitTally {
     fn merge(&mut self, o: &SplitTally) {
         self.long.merge(&o.long);
+        self.ride.merge(&o.ride);
+        self.ride_lag.merge(&o.ride_lag);
         self.inside += o.inside;
         self.near_runs += o.near_runs;
         self.trapped += o.trapped;
         self.steps += o.steps;
+        self.capture.merge(&o.capture);
     }
 }
 
@@ -248,6 +293,10 @@ struct SplitBuf {
     total: Vec<f64>,
     /// The far field's (length).
     rr: Vec<f64>,
+    /// Whether run `j` started with the tracer in its closed region (a ride).
+    trapped: Vec<bool>,
+    /// The near runs' `(p, Δ)` (start and displacement), for the capture density.
+    model: Vec<Option<(Vector3<f64>, Vector3<f64>)>>,
 }
 
 /// `D_rr` and `D_total` integrands of one chain: `(1/M) Σ |Δ_j|² + 2 Σ_l (1/(M−l)) Σ Δ_j·Δ_{j+l}`.
@@ -259,6 +308,26 @@ fn chain_integrand(d: &[f64], m: usize, lags: u32) -> f64 {
         v += 2.0 * dot(&d[..n3], &d[3 * l..3 * l + n3]) / (m - l) as f64;
     }
     v
+}
+
+/// The parts of [`chain_integrand`] that rides carry: `(1/M) Σ_{j trapped} |Δ_j|²`, and the
+/// lag terms `2 Σ_l (1/(M−l)) Σ_j Δ_j·Δ_{j+l}` with run `j` or run `j + l` trapped.
+fn ride_parts(d: &[f64], trapped: &[bool], lags: u32) -> (f64, f64) {
+    let m = trapped.len();
+    let at = |j: usize| Vector3::new(d[3 * j], d[3 * j + 1], d[3 * j + 2]);
+    let mut ride = 0.0;
+    for j in (0..m).filter(|&j| trapped[j]) {
+        ride += at(j).norm_squared();
+    }
+    let mut lag = 0.0;
+    for l in 1..=(lags as usize).min(m - 1) {
+        let mut s = 0.0;
+        for j in (0..m - l).filter(|&j| trapped[j] || trapped[j + l]) {
+            s += at(j).dot(&at(j + l));
+        }
+        lag += 2.0 * s / (m - l) as f64;
+    }
+    (ride / m as f64, lag)
 }
 
 /// One block of `n` chains from stream `block`.
@@ -288,6 +357,8 @@ fn run_block<I: Isa>(
         },
         total: vec![0.0; 3 * m + DOT_CHUNK],
         rr: vec![0.0; 3 * m + DOT_CHUNK],
+        trapped: vec![false; m],
+        model: vec![None; m],
     };
     let w_vertex = prop.w_ends * 2.0 / (m as f64 + 1.0);
     let mut unused = 0u64;
@@ -300,16 +371,25 @@ fn run_block<I: Isa>(
             sp.sample_tube(c, j, &mut rng);
             j
         } else {
-            c.place(prop, &domain, &mut rng)
+            match &sp.capture {
+                Some(cap) if u - sp.w_tube < cap.weight() => {
+                    match cap.place(c, u - sp.w_tube, &mut rng, &mut t.capture) {
+                        Some(v) => v,
+                        None => {
+                            // No preimage in the capture maps' valid region: a zero sample.
+                            t.long.push(0.0, 0.0);
+                            t.ride.push(0.0);
+                            t.ride_lag.push(0.0);
+                            continue;
+                        }
+                    }
+                }
+                _ => c.place(prop, &domain, &mut rng),
+            }
         };
         let q = w_vertex * prop.radial_density(c.x[v].norm_squared());
         let q = c.evaluate::<I>(&domain, v, prop, (q, w_vertex), 0.0, &mut unused);
-        let q = (1.0 - sp.w_tube) * q + sp.tube_density(c);
-        let w = if q.is_finite() && q > 0.0 {
-            1.0 / q
-        } else {
-            0.0
-        };
+        let q = sp.w_radial * q + sp.tube_density(c);
         // The tracer moves: `shift` is its displacement by the chain's earlier runs, so each
         // run acts on the tracer where the earlier runs left it (a tracer carried along by the
         // body is met again by the next run, which a fixed tracer would miss). `D_rr` keeps
@@ -318,6 +398,8 @@ fn run_block<I: Isa>(
         for j in 0..m {
             let far = Vector3::new(c.d[3 * j], c.d[3 * j + 1], c.d[3 * j + 2]) * kv;
             let x = c.x[j] - shift;
+            b.trapped[j] = false;
+            b.model[j] = None;
             let moved = if shift == Vector3::zeros() && x.norm_squared() < a2 {
                 // The run would start with the tracer inside the swimmer's body, which a
                 // tracer never is: the body excludes that volume.
@@ -331,6 +413,10 @@ fn run_block<I: Isa>(
                 t.near_runs += 1;
                 t.trapped += u64::from(r.trapped);
                 t.steps += r.steps;
+                b.trapped[j] = r.trapped;
+                if lift == Vector3::zeros() {
+                    b.model[j] = Some((x, r.delta));
+                }
                 r.delta + lift
             } else if shift == Vector3::zeros() {
                 far
@@ -341,9 +427,25 @@ fn run_block<I: Isa>(
             b.rr[3 * j..3 * j + 3].copy_from_slice(far.as_slice());
             b.total[3 * j..3 * j + 3].copy_from_slice(moved.as_slice());
         }
+        let q = match &sp.capture {
+            Some(cap) => q + cap.density(c, &b.model, &mut t.capture),
+            None => q,
+        };
+        let w = if q.is_finite() && q > 0.0 {
+            1.0 / q
+        } else {
+            0.0
+        };
         let total = finite_or_zero(chain_integrand(&b.total, m, lags) * w);
         let rr = finite_or_zero(chain_integrand(&b.rr, m, lags) * w);
         t.long.push(total, rr);
+        let (ride, ride_lag) = if b.trapped.contains(&true) {
+            ride_parts(&b.total, &b.trapped, lags)
+        } else {
+            (0.0, 0.0)
+        };
+        t.ride.push(finite_or_zero(ride * w));
+        t.ride_lag.push(finite_or_zero(ride_lag * w));
     }
     t
 }
@@ -407,6 +509,19 @@ pub fn split_lags(cfg: &SplitConfig) -> u32 {
 /// The fewest lags of `chain = auto` in the split (see [`split_lags`]).
 pub const SPLIT_MIN_LAGS: u32 = 8;
 
+/// With `rel_error`, the split does not stop before this many rides (runs that start with the
+/// tracer in the closed region, `trapped_runs`) have been sampled, when the swimmer has one:
+/// the rides carry most of `D_total` at long runs, and a standard error computed before any is
+/// seen says nothing about them (at capture weight 0, β = −1, λ = 300 a once stopped at
+/// 5.33 ± 0.02 against 26 ± 8). With the capture components they come within the first
+/// round.
+pub const SPLIT_MIN_RIDES: u64 = 100;
+
+/// Blocks of the first round with `rel_error` (then doubling the total): two, one per core,
+/// since the capture components reach 1% at β = 2, λ = 100 a within one block; a stop also
+/// waits for [`SPLIT_MIN_RIDES`].
+pub const SPLIT_FIRST_ROUND: u64 = 2;
+
 /// Run the split.
 ///
 /// # Errors
@@ -440,12 +555,14 @@ pub fn estimate_split_on(
 ) -> SplitResult {
     let start = Instant::now();
     let lags = split_lags(cfg);
+    let sq = Squirmer::new(&cfg.model.swimmer);
+    let weights = capture_weights(cfg);
     let prop = SplitProposal::new(
         Proposal::new(Domain::unbounded(), cfg.model.run_law.mean()),
         cfg.near_radius,
         cfg.model.swimmer.radius,
+        Capture::new(&sq, weights, cfg.near_radius, cfg.tolerance),
     );
-    let sq = Squirmer::new(&cfg.model.swimmer);
     let path = SimdPath::detect().folds();
     struct Op<'a> {
         cfg: &'a SplitConfig,
@@ -480,6 +597,13 @@ pub fn estimate_split_on(
         };
         dispatch(path, op)
     };
+    // Rides carry most of D_total where they exist, and their error is only seen once some
+    // have been sampled (SPLIT_MIN_RIDES).
+    let min_rides = if ClosedRegion::new(&sq).is_some() {
+        SPLIT_MIN_RIDES
+    } else {
+        0
+    };
     let tally = match cfg.stop {
         DrrStop::Samples(_) => driver.fold(first..first + blocks, SplitTally::default(), unit),
         DrrStop::RelError { target, .. } => driver.rounds(
@@ -487,10 +611,11 @@ pub fn estimate_split_on(
             driver::RelError {
                 target,
                 max_units: blocks,
+                first_round: SPLIT_FIRST_ROUND,
             },
             SplitTally::default(),
             unit,
-            |t| (t.long.x.mean(), t.long.x.stderr()),
+            |t| (t.trapped >= min_rides).then(|| (t.long.x.mean(), t.long.x.stderr())),
         ),
     };
     finish(cfg, &sq, lags, tally, start.elapsed().as_secs_f64())
@@ -534,6 +659,11 @@ pub fn result_from_blocks(cfg: &SplitConfig, tallies: &[SplitTally], wall_s: f64
     finish(cfg, &sq, split_lags(cfg), acc, wall_s)
 }
 
+/// The capture weights of `cfg`'s point (its choice resolved for its swimmer and run law).
+pub fn capture_weights(cfg: &SplitConfig) -> CaptureWeights {
+    cfg.capture.weights(&cfg.model.swimmer, &cfg.model.run_law)
+}
+
 fn finish(cfg: &SplitConfig, sq: &Squirmer, lags: u32, t: SplitTally, wall_s: f64) -> SplitResult {
     let a = cfg.model.swimmer.radius;
     // D = (n/6τ) ∫ E[...] d³r with τ = λ̄/V: in units of n V a⁴ that is E[...]/(6 λ̄ a⁴).
@@ -566,6 +696,16 @@ fn finish(cfg: &SplitConfig, sq: &Squirmer, lags: u32, t: SplitTally, wall_s: f6
         trapped_runs: t.trapped,
         steps: t.steps,
         inside_body: t.inside,
+        d_ride: est(&t.ride).scaled(c),
+        d_ride_lag: est(&t.ride_lag).scaled(c),
+        capture: {
+            // What ran: no capture components without a closed region.
+            let w = capture_weights(cfg);
+            Capture::new(sq, w, cfg.near_radius, cfg.tolerance).map_or(CaptureWeights::OFF, |_| w)
+        },
+        capture_drawn: t.capture.drawn,
+        capture_runs: t.capture.runs,
+        capture_steps: t.capture.steps,
         wall_s,
     }
 }

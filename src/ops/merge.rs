@@ -448,7 +448,17 @@ fn seconds_of<S>(entries: &[Entry<S>], first: u64, count: u64) -> f64 {
 /// Merge the shards of splits: each point's blocks in index order, as the split merges them.
 fn merge_split(dirs: &[PathBuf], file: &str) -> Result<MergedSplit, MergeError> {
     let (header, entries, scene) = checked::<SplitTally>(dirs, file)?;
-    let configs = split::configs_of_scene(&scene);
+    let mut configs = split::configs_of_scene(&scene);
+    if !header.params.is_empty() {
+        let capture: split::CaptureChoice =
+            serde_json::from_str(&header.params).map_err(|e| MergeError::Params {
+                dir: dirs[0].display().to_string(),
+                why: e.to_string(),
+            })?;
+        for c in &mut configs {
+            c.capture = capture;
+        }
+    }
     let d = replay(&scene, &entries)?;
     let mut results = split::estimate_splits_on(&configs, &d);
     for (p, (c, r)) in configs.iter().zip(&mut results).enumerate() {
