@@ -25,7 +25,6 @@
 pub mod event_loop;
 
 use std::ops::Range;
-use std::path::Path;
 use std::time::Instant;
 
 pub use crate::effects::far_field::KernelPass;
