@@ -1,12 +1,13 @@
 """The collapse figure: D/D_bulk against lam/L for boxes L = 250 and 500, both box
 conventions (periodic and antipodal), point dipoles (exclusion 0, so lam/L is the only scale),
-beta = 2, a = V = 1 -- the sweep of scenarios/collapse.toml at a coarser error (2%), in well
-under a minute on 2 cores.
+beta = 2, a = V = 1 -- the sweep of scenarios/collapse.toml at a coarser error (2% instead of
+0.3%), 52 points. The dash-dotted line is the README's large-lam/L antipodal tail 0.23 L/lam.
 
     pip install ./python matplotlib
-    python python/examples/collapse.py [out.png]
+    python python/examples/collapse.py [out.png]    # default out/collapse_python.png
 """
 
+import os
 import sys
 import time
 
@@ -19,7 +20,8 @@ import numpy as np  # noqa: E402
 import stir  # noqa: E402
 
 
-def main(path: str = "docs/collapse_python.png") -> None:
+def main(path: str = "out/collapse_python.png") -> None:
+    os.makedirs(os.path.dirname(path) or ".", exist_ok=True)
     t0 = time.monotonic()
     s = stir.scan(beta=2, box=[250, 500], bc=["periodic", "antipodal"], x_from=0.01,
                   x_to=10, points=13, exclusion=0, rel_error=2e-2, seed=1)

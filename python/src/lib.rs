@@ -26,7 +26,9 @@ use stir::driver::{Driver, Exec};
 use stir::estimate::drr::{estimate_drr_on, DrrConfig, DrrError, DrrResult};
 use stir::estimate::pdf::{PdfPredictConfig, PdfPredictParams, PdfPrediction};
 use stir::estimate::scan::DrrRow;
-use stir::estimate::split::{estimate_split_on, SplitConfig, SplitResult};
+use stir::estimate::split::{
+    estimate_splits_on, CaptureChoice, CaptureWeights, SplitConfig, SplitResult,
+};
 use stir::model::Model;
 use stir::scene::raw::{
     BcName, RawChain, RawDrr, RawFarField, RawNearField, RawQuantity, RawRunLaw, RawScene,
@@ -255,14 +257,16 @@ impl<'py> Kw<'py> {
         let Some(v) = self.take(key)? else {
             return Ok(None);
         };
-        let bad = |kw: &Kw<'py>| kw.value_error(key, &v, "must be an integer (forms: 1000000, 1e6)");
+        let bad =
+            |kw: &Kw<'py>| kw.value_error(key, &v, "must be an integer (forms: 1000000, 1e6)");
         if v.is_instance_of::<PyBool>() {
             return Err(bad(self));
         }
         if v.is_instance_of::<PyInt>() {
-            return v.extract::<i64>().map(Some).map_err(|_| {
-                self.value_error(key, &v, "is too large for an integer count")
-            });
+            return v
+                .extract::<i64>()
+                .map(Some)
+                .map_err(|_| self.value_error(key, &v, "is too large for an integer count"));
         }
         if v.is_instance_of::<PyFloat>() {
             let x: f64 = v.extract()?;
@@ -309,9 +313,10 @@ impl<'py> Kw<'py> {
             return Ok(Some(vec![one(&v)?]));
         }
         let mut out = Vec::new();
-        for x in v.try_iter().map_err(|_| {
-            self.value_error(key, &v, "must be a number or a sequence of numbers")
-        })? {
+        for x in v
+            .try_iter()
+            .map_err(|_| self.value_error(key, &v, "must be a number or a sequence of numbers"))?
+        {
             out.push(one(&x?)?);
         }
         Ok(Some(out))
@@ -423,9 +428,9 @@ impl ModelKw {
             Some("infinite") => Some(RunLawName::Infinite),
             Some(other) => {
                 return Err(SceneError::new_err(format!(
-                    "{}: run_law = {other:?}: must be one of \"fixed\", \"exponential\", \"infinite\"",
-                    kw.label
-                )))
+                "{}: run_law = {other:?}: must be one of \"fixed\", \"exponential\", \"infinite\"",
+                kw.label
+            )))
             }
         };
         let tumble = match kw.string("tumble")? {
@@ -436,7 +441,10 @@ impl ModelKw {
             None => RawChain::Auto,
             Some(v) if v.extract::<String>().is_ok_and(|s| s == "auto") => RawChain::Auto,
             Some(v) => {
-                kw.dict.as_ref().map(|d| d.set_item("chain", &v)).transpose()?;
+                kw.dict
+                    .as_ref()
+                    .map(|d| d.set_item("chain", &v))
+                    .transpose()?;
                 match kw.count("chain")? {
                     Some(n) => RawChain::Lags(n),
                     None => RawChain::Auto,
@@ -632,7 +640,13 @@ fn drr_dict<'py>(py: Python<'py>, cfg: &DrrConfig, r: &DrrResult) -> PyResult<Bo
         "lag_ratios_stderr",
         r.lag_ratios
             .iter()
-            .map(|e| if e.stderr.is_finite() { e.stderr } else { f64::NAN })
+            .map(|e| {
+                if e.stderr.is_finite() {
+                    e.stderr
+                } else {
+                    f64::NAN
+                }
+            })
             .collect::<Vec<f64>>(),
     )?;
     d.set_item("chain", r.chain)?;
@@ -669,6 +683,14 @@ fn split_dict<'py>(
     d.set_item("trapped_runs", r.trapped_runs)?;
     d.set_item("steps", r.steps)?;
     d.set_item("inside_body", r.inside_body)?;
+    est(&d, "d_ride", &r.d_ride)?;
+    est(&d, "d_ride_lag", &r.d_ride_lag)?;
+    d.set_item("capture", r.capture.capture)?;
+    d.set_item("shell", r.capture.shell)?;
+    d.set_item("shell_width", r.capture.shell_width)?;
+    d.set_item("capture_drawn", r.capture_drawn)?;
+    d.set_item("capture_runs", r.capture_runs)?;
+    d.set_item("capture_steps", r.capture_steps)?;
     d.set_item("wall_s", r.wall_s)?;
     d.set_item("beta", cfg.model.swimmer.beta)?;
     d.set_item("lam", cfg.model.run_law.mean())?;
@@ -731,20 +753,73 @@ fn run_drr(py: Python<'_>, cfg: &DrrConfig, cb: Option<&Bound<'_, PyAny>>) -> Py
         .map_err(stir_err)?
         .progress(&tracker);
     d.expect(cost::drr_blocks(cfg));
-    blocking(py, &tracker, cb, &|| d.halt(), || estimate_drr_on(cfg, &d, 0))
+    blocking(py, &tracker, cb, &|| d.halt(), || {
+        estimate_drr_on(cfg, &d, 0)
+    })
 }
 
-fn run_split(
+fn run_splits(
     py: Python<'_>,
-    cfg: &SplitConfig,
+    configs: &[SplitConfig],
     cb: Option<&Bound<'_, PyAny>>,
-) -> PyResult<SplitResult> {
+) -> PyResult<Vec<SplitResult>> {
     let tracker = Tracker::default();
-    let d = Driver::new(cfg.exec.threads)
-        .map_err(stir_err)?
-        .progress(&tracker);
-    d.expect(cost::stop_blocks(&cfg.stop));
-    blocking(py, &tracker, cb, &|| d.halt(), || estimate_split_on(cfg, &d, 0))
+    let threads = configs.first().map_or(0, |c| c.exec.threads);
+    let d = Driver::new(threads).map_err(stir_err)?.progress(&tracker);
+    // Each point has a block range of its own (as `stir run`'s sweep: the points' random
+    // streams differ).
+    let per = configs.first().map_or(0, |c| cost::stop_blocks(&c.stop));
+    d.expect(per.saturating_mul(configs.len() as u64));
+    blocking(py, &tracker, cb, &|| d.halt(), || {
+        estimate_splits_on(configs, &d)
+    })
+}
+
+/// The capture weights of `split`'s keywords `capture`, `shell`, `shell_width` (each missing
+/// one the point's default), checked by the rules of `stir split --capture/--shell/--shell-width`;
+/// none given: [`CaptureChoice::Auto`], as the binary without those flags.
+fn capture_choice(
+    cfg: &SplitConfig,
+    (capture, shell, shell_width): (Option<f64>, Option<f64>, Option<f64>),
+    label: &str,
+) -> PyResult<CaptureChoice> {
+    if capture.is_none() && shell.is_none() && shell_width.is_none() {
+        return Ok(CaptureChoice::Auto);
+    }
+    let auto = stir::estimate::split::capture_weights(cfg);
+    let w = CaptureWeights {
+        capture: capture.unwrap_or(auto.capture),
+        shell: shell.unwrap_or(auto.shell),
+        shell_width: shell_width.unwrap_or(auto.shell_width),
+    };
+    let max = CaptureWeights::MAX_TOTAL;
+    let bad = |key: &str, v: f64, rule: &str| {
+        SceneError::new_err(format!(
+            "{label}: {key} = {}: {rule}",
+            stir::scene::error::fmt_num(v)
+        ))
+    };
+    if !(0.0..=max).contains(&w.capture) {
+        return Err(bad("capture", w.capture, "must be a number in [0, 0.9]"));
+    }
+    if !(0.0..=max).contains(&w.shell) {
+        return Err(bad("shell", w.shell, "must be a number in [0, 0.9]"));
+    }
+    if w.capture + w.shell > max {
+        return Err(bad(
+            "shell",
+            w.shell,
+            "must be at most 0.9 minus capture (the radial components keep a tenth)",
+        ));
+    }
+    if !(w.shell_width > 0.0 && w.shell_width < 1.0) {
+        return Err(bad(
+            "shell_width",
+            w.shell_width,
+            "must be a number in (0, 1)",
+        ));
+    }
+    Ok(CaptureChoice::Weights(w))
 }
 
 /// `stir.drr(**kw)`: the fast D_rr estimate (see `stir/__init__.py` for the keywords).
@@ -766,7 +841,10 @@ fn drr<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<
     gate(&cost::estimate_drr(&cfg), force, label)?;
     let r = run_drr(py, &cfg, cb.as_ref())?;
     let d = drr_dict(py, &cfg, &r)?;
-    d.set_item("csv", String::from_utf8_lossy(&drr_csv(&scene, &cfg, &r)?).to_string())?;
+    d.set_item(
+        "csv",
+        String::from_utf8_lossy(&drr_csv(&scene, &cfg, &r)?).to_string(),
+    )?;
     Ok(d)
 }
 
@@ -790,6 +868,7 @@ fn split<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Boun
     let lam = kw.qty("lam")?;
     let near_radius = kw.qty("near_radius")?;
     let tolerance = kw.num("tolerance")?;
+    let weights = (kw.num("capture")?, kw.num("shell")?, kw.num("shell_width")?);
     let force = kw.flag("force")?;
     let cb = kw.callback()?;
     kw.finish()?;
@@ -804,10 +883,15 @@ fn split<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Boun
         tolerance,
     });
     let scene = validate(raw, label)?;
-    let cfg = SplitConfig::from_scene(&scene);
+    let mut cfg = SplitConfig::from_scene(&scene);
+    cfg.capture = capture_choice(&cfg, weights, label)?;
     gate(&cost::estimate_split(&cfg, 1), force, label)?;
-    let r = run_split(py, &cfg, cb.as_ref())?;
-    split_dict(py, &cfg, &r)
+    let configs = [cfg];
+    let r = run_splits(py, &configs, cb.as_ref())?;
+    let r = r
+        .first()
+        .ok_or_else(|| StirError::new_err("the split gave no result"))?;
+    split_dict(py, &configs[0], r)
 }
 
 /// `stir.pdf(**kw)`: the time-free prediction of the displacement distribution.
@@ -877,7 +961,10 @@ fn pdf<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<
     let thresholds = match &x {
         Some(x) => {
             let xs = values("x", x, Kind::Length)?;
-            if let Some(x) = xs.iter().find(|x| !(x.is_finite() && **x > 0.0 && **x <= 1e12)) {
+            if let Some(x) = xs
+                .iter()
+                .find(|x| !(x.is_finite() && **x > 0.0 && **x <= 1e12))
+            {
                 return Err(SceneError::new_err(format!(
                     "{label}: x = {x}: each threshold must be a finite number in (0, 1e12]"
                 )));
@@ -918,6 +1005,7 @@ fn pdf<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<
 #[pyfunction]
 #[pyo3(signature = (**kw))]
 fn scan<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
+    use stir::scene::error::fmt_num;
     use stir::scene::raw::{RawScan, RawTimes};
     let label = "stir.scan()";
     let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
@@ -945,23 +1033,40 @@ fn scan<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound
                 .map_err(|_| kw.value_error("values", &v, "must be a sequence of numbers"))?,
         ),
     };
-    let from = kw.num("x_from")?.unwrap_or(0.01);
-    let to = kw.num("x_to")?.unwrap_or(10.0);
-    let points = kw.count("points")?.unwrap_or(13);
+    let from = kw.num("x_from")?;
+    let to = kw.num("x_to")?;
+    let points = kw.count("points")?;
     let force = kw.flag("force")?;
     let cb = kw.callback()?;
     kw.finish()?;
+    let listed = values.is_some();
     let grid = match values {
-        Some(v) => RawTimes::list(&v),
+        Some(v) => {
+            if from.is_some() || to.is_some() || points.is_some() {
+                return Err(SceneError::new_err(format!(
+                    "{label}: values: give either values or x_from/x_to/points, not both"
+                )));
+            }
+            RawTimes::list(&v)
+        }
         None => {
+            // The defaults and checks of `stir scan --from/--to/--points`.
+            let (from, to, points) = (
+                from.unwrap_or(0.01),
+                to.unwrap_or(10.0),
+                points.unwrap_or(13),
+            );
             if !(from.is_finite() && from > 0.0) {
                 return Err(SceneError::new_err(format!(
-                    "{label}: x_from = {from}: must be a finite number > 0"
+                    "{label}: x_from = {}: must be a finite number > 0",
+                    fmt_num(from)
                 )));
             }
             if !(to.is_finite() && to >= from) {
                 return Err(SceneError::new_err(format!(
-                    "{label}: x_to = {to}: must be a finite number ≥ x_from = {from}"
+                    "{label}: x_to = {}: must be a finite number ≥ x_from = {}",
+                    fmt_num(to),
+                    fmt_num(from)
                 )));
             }
             if !(1..=scene::validate::MAX_GRID_POINTS).contains(&points) {
@@ -977,7 +1082,10 @@ fn scan<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound
     // The run length is a placeholder every point replaces; infinite runs have none.
     let lambda = (model.run_law != Some(RunLawName::Infinite)).then_some(1.0.into());
     let (bc, side) = if boxed {
-        (bcs.first().copied().unwrap_or(BcName::Periodic), Some(boxes[0].clone()))
+        (
+            bcs.first().copied().unwrap_or(BcName::Periodic),
+            Some(boxes[0].clone()),
+        )
     } else {
         (BcName::Unbounded, None)
     };
@@ -995,7 +1103,7 @@ fn scan<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound
             ..Default::default()
         }
     });
-    let scene = validate(raw, label)?;
+    let scene = validate(raw, label).map_err(|e| grid_key(e, listed, from, to))?;
     let sweep = scene
         .measures
         .scan
@@ -1003,17 +1111,64 @@ fn scan<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound
         .ok_or_else(|| StirError::new_err("the sweep is missing after validation"))?;
     let base = drr_config(&scene, label)?;
     gate(&cost::estimate_sweep(&base, &sweep), force, label)?;
+    let results = run_sweep(py, &base, &sweep, cb.as_ref())?;
+    scan_dict(py, &sweep, &results)
+}
+
+/// A validator error about the grid under the keyword that set it: `values`, or `x_from` or
+/// `x_to` when the value is that end of the grid (as `stir scan` names `--from`/`--to`; the
+/// limits are monotone in λ, so a point inside the grid breaks none that its ends keep).
+fn grid_key(e: PyErr, listed: bool, from: Option<f64>, to: Option<f64>) -> PyErr {
+    use stir::scene::error::fmt_num;
+    let text = Python::attach(|py| e.value(py).to_string());
+    let grid = "values/x_from/x_to/points = ";
+    let Some(at) = text.find(grid) else { return e };
+    let rest = &text[at + grid.len()..];
+    let key = if listed {
+        Some("values")
+    } else {
+        let value = rest.split(':').next().unwrap_or("");
+        [
+            ("x_to", to.unwrap_or(10.0)),
+            ("x_from", from.unwrap_or(0.01)),
+        ]
+        .into_iter()
+        .find(|(_, x)| fmt_num(*x) == value)
+        .map(|(k, _)| k)
+    };
+    match key {
+        Some(key) => SceneError::new_err(format!("{}{key} = {rest}", &text[..at])),
+        None => e,
+    }
+}
+
+/// Run the sweep `sweep` of `base` (interruptible, GIL released), as `stir scan` runs it.
+fn run_sweep(
+    py: Python<'_>,
+    base: &DrrConfig,
+    sweep: &stir::scene::Sweep,
+    cb: Option<&Bound<'_, PyAny>>,
+) -> PyResult<Vec<(DrrConfig, DrrResult)>> {
     let tracker = Tracker::default();
     let d = Driver::new(base.exec.threads)
         .map_err(stir_err)?
         .progress(&tracker);
-    let n = stir::estimate::scan::sweep_configs(&base, &sweep).len() as u64;
-    d.expect(n * stir::estimate::drr::first_expectation(&base.stop));
-    let results = blocking(py, &tracker, cb.as_ref(), &|| d.halt(), || {
-        stir::estimate::scan::run_sweep_on(&base, &sweep, &d)
-    })?;
+    d.expect(cost::sweep_blocks(base, sweep));
+    blocking(py, &tracker, cb, &|| d.halt(), || {
+        stir::estimate::scan::run_sweep_on(base, sweep, &d)
+    })
+}
+
+/// A sweep's results as columns, and `scan.csv`'s text.
+fn scan_dict<'py>(
+    py: Python<'py>,
+    sweep: &stir::scene::Sweep,
+    results: &[(DrrConfig, DrrResult)],
+) -> PyResult<Bound<'py, PyDict>> {
+    let boxed = matches!(sweep, stir::scene::Sweep::Boxes { .. });
     let rows: Vec<DrrRow> = results.iter().map(|(c, r)| DrrRow::new(c, r)).collect();
     let out = PyDict::new(py);
+    // The abscissa of `stir scan`'s plot: λ/L in boxes, λ/a in open space.
     let x: Vec<f64> = results
         .iter()
         .map(|(c, _)| {
@@ -1025,39 +1180,30 @@ fn scan<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound
         })
         .collect();
     out.set_item("x", x)?;
-    out.set_item("lam", rows.iter().map(|r| r.lambda).collect::<Vec<f64>>())?;
-    out.set_item(
-        "box",
-        rows.iter()
-            .map(|r| r.box_side.unwrap_or(f64::INFINITY))
-            .collect::<Vec<f64>>(),
-    )?;
-    out.set_item("bc", rows.iter().map(|r| r.bc.clone()).collect::<Vec<String>>())?;
+    let col = |f: &dyn Fn(&DrrRow) -> f64| -> Vec<f64> { rows.iter().map(f).collect() };
     let nan = |x: Option<f64>| x.unwrap_or(f64::NAN);
-    out.set_item("ratio", rows.iter().map(|r| r.ratio).collect::<Vec<f64>>())?;
+    out.set_item("lam", col(&|r| r.lambda))?;
+    out.set_item("box", col(&|r| r.box_side.unwrap_or(f64::INFINITY)))?;
     out.set_item(
-        "ratio_stderr",
-        rows.iter().map(|r| nan(r.ratio_stderr)).collect::<Vec<f64>>(),
+        "bc",
+        rows.iter().map(|r| r.bc.clone()).collect::<Vec<String>>(),
     )?;
-    out.set_item(
-        "single_run_ratio",
-        rows.iter().map(|r| r.single_run_ratio).collect::<Vec<f64>>(),
-    )?;
+    out.set_item("ratio", col(&|r| r.ratio))?;
+    out.set_item("ratio_stderr", col(&|r| nan(r.ratio_stderr)))?;
+    out.set_item("single_run_ratio", col(&|r| r.single_run_ratio))?;
     out.set_item(
         "single_run_ratio_stderr",
-        rows.iter()
-            .map(|r| nan(r.single_run_ratio_stderr))
-            .collect::<Vec<f64>>(),
+        col(&|r| nan(r.single_run_ratio_stderr)),
     )?;
-    out.set_item("d", rows.iter().map(|r| r.d).collect::<Vec<f64>>())?;
-    out.set_item(
-        "d_stderr",
-        rows.iter().map(|r| nan(r.d_stderr)).collect::<Vec<f64>>(),
-    )?;
-    out.set_item("d_bulk", rows.iter().map(|r| r.d_bulk).collect::<Vec<f64>>())?;
+    out.set_item("d", col(&|r| r.d))?;
+    out.set_item("d_stderr", col(&|r| nan(r.d_stderr)))?;
+    out.set_item("d_bulk", col(&|r| r.d_bulk))?;
     out.set_item("chain", rows.iter().map(|r| r.chain).collect::<Vec<u32>>())?;
-    out.set_item("samples", rows.iter().map(|r| r.samples).collect::<Vec<u64>>())?;
-    out.set_item("wall_s", rows.iter().map(|r| r.wall_s).collect::<Vec<f64>>())?;
+    out.set_item(
+        "samples",
+        rows.iter().map(|r| r.samples).collect::<Vec<u64>>(),
+    )?;
+    out.set_item("wall_s", col(&|r| r.wall_s))?;
     let csv = stir::output::csv_of(&rows).map_err(stir_err)?;
     out.set_item("csv", String::from_utf8_lossy(&csv).to_string())?;
     Ok(out)
@@ -1106,9 +1252,8 @@ impl PyScene {
     #[pyo3(signature = (tables, label = "<dict>"))]
     fn from_dict(tables: &Bound<'_, PyDict>, label: &str) -> PyResult<PyScene> {
         let table = to_table(tables, label, "")?;
-        let text = toml::to_string(&table).map_err(|e| {
-            SceneError::new_err(format!("{label}: cannot be written as TOML: {e}"))
-        })?;
+        let text = toml::to_string(&table)
+            .map_err(|e| SceneError::new_err(format!("{label}: cannot be written as TOML: {e}")))?;
         Self::from_toml_text(&text, label)
     }
 
@@ -1185,9 +1330,9 @@ impl PyScene {
 fn to_table(d: &Bound<'_, PyDict>, label: &str, path: &str) -> PyResult<toml::Table> {
     let mut t = toml::Table::new();
     for (k, v) in d.iter() {
-        let k: String = k.extract().map_err(|_| {
-            SceneError::new_err(format!("{label}: {path}: keys must be strings"))
-        })?;
+        let k: String = k
+            .extract()
+            .map_err(|_| SceneError::new_err(format!("{label}: {path}: keys must be strings")))?;
         let key = if path.is_empty() {
             k.clone()
         } else {
@@ -1233,8 +1378,8 @@ fn quickstart() -> PyResult<PyScene> {
     PyScene::from_toml_text(QUICKSTART, EMBEDDED)
 }
 
-/// `stir.run(scene, **kw)`: every measure of a scene (`[measure.drr]`, `[measure.split]`,
-/// `[measure.msd]`); writes the output set into `out` when given.
+/// `stir.run(scene, **kw)`: every measure of a scene (`[measure.scan]`, `[measure.drr]`,
+/// `[measure.split]`, `[measure.msd]`); writes the output set into `out` when given.
 #[pyfunction]
 #[pyo3(signature = (scene, **kw))]
 fn run<'py>(
@@ -1255,18 +1400,18 @@ fn run<'py>(
     let cb = kw.callback()?;
     kw.finish()?;
     let mut scene = scene.inner.clone();
-    scene.settings = scene::validate::override_run(scene.settings, seed, threads, label)
-        .map_err(scene_err)?;
+    scene.settings =
+        scene::validate::override_run(scene.settings, seed, threads, label).map_err(scene_err)?;
     let m = &scene.measures;
-    if m.scan.is_some() {
-        return Err(SceneError::new_err(format!(
-            "{label}: [measure.scan] is not run from Python yet; use the `stir run` binary or a \
-             loop over stir.drr"
-        )));
-    }
-    let drr_cfg = match m.drr {
-        Some(_) => Some(drr_config(&scene, label)?),
-        None => None,
+    // As `stir run`: [measure.drr] gives the stopping rule and chain of every point of a
+    // [measure.scan] sweep, and is not run alone when the scene has one.
+    let base = match (&m.scan, &m.drr) {
+        (None, None) => None,
+        _ => Some(drr_config(&scene, label)?),
+    };
+    let (scan_cfg, drr_cfg) = match (&m.scan, base) {
+        (Some(sweep), Some(base)) => (Some((base, sweep.clone())), None),
+        (_, base) => (None, base),
     };
     let split_cfgs = m
         .split
@@ -1284,18 +1429,29 @@ fn run<'py>(
     let result = PyDict::new(py);
     result.set_item("name", scene.name.clone())?;
     result.set_item("seed", scene.settings.seed)?;
+    if let Some((base, sweep)) = &scan_cfg {
+        let results = run_sweep(py, base, sweep, cb.as_ref())?;
+        let d = scan_dict(py, sweep, &results)?;
+        if let Some(o) = out.as_mut() {
+            let rows: Vec<DrrRow> = results.iter().map(|(c, r)| DrrRow::new(c, r)).collect();
+            o.write("scan.csv", &stir::output::csv_of(&rows).map_err(stir_err)?)
+                .map_err(stir_err)?;
+        }
+        result.set_item("scan", d)?;
+    }
     if let Some(cfg) = &drr_cfg {
         let r = run_drr(py, cfg, cb.as_ref())?;
         if let Some(o) = out.as_mut() {
-            o.write("drr.csv", &drr_csv(&scene, cfg, &r)?).map_err(stir_err)?;
+            o.write("drr.csv", &drr_csv(&scene, cfg, &r)?)
+                .map_err(stir_err)?;
         }
         result.set_item("drr", drr_dict(py, cfg, &r)?)?;
     }
     if let Some(configs) = &split_cfgs {
         let list = PyList::empty(py);
-        for cfg in configs {
-            let r = run_split(py, cfg, cb.as_ref())?;
-            list.append(split_dict(py, cfg, &r)?)?;
+        let results = run_splits(py, configs, cb.as_ref())?;
+        for (cfg, r) in configs.iter().zip(&results) {
+            list.append(split_dict(py, cfg, r)?)?;
         }
         result.set_item("split", list)?;
     }
@@ -1311,8 +1467,12 @@ fn run<'py>(
     }
     if let Some(o) = out {
         let toml = scene::to_toml(&scene, STIR_VERSION);
-        o.commit(&stir::output::manifest(&scene.name, scene.settings.seed, &toml))
-            .map_err(stir_err)?;
+        o.commit(&stir::output::manifest(
+            &scene.name,
+            scene.settings.seed,
+            &toml,
+        ))
+        .map_err(stir_err)?;
     }
     Ok(result)
 }

@@ -171,6 +171,14 @@ class ScanResult:
         "single_run_ratio_stderr", "d", "d_stderr", "d_bulk", "chain", "samples", "wall_s",
     )
 
+    @classmethod
+    def _of(cls, d: Dict[str, Any]) -> "ScanResult":
+        arrays = {k: np.asarray(d[k]) for k in cls._COLUMNS}
+        for k in cls._COLUMNS:
+            if k not in ("bc", "chain", "samples"):
+                arrays[k] = arrays[k].astype(float)
+        return cls(csv=d["csv"], **arrays)
+
     def to_pandas(self) -> Any:
         """The sweep as a pandas DataFrame (needs pandas)."""
         import pandas as pd  # type: ignore
@@ -181,7 +189,13 @@ class ScanResult:
 @dataclass(frozen=True)
 class SplitResult:
     """The split D_total = D_rr + D_entr + residual in open space (:func:`split`), each in
-    units of n V a^4, with one standard error each (``None`` when undefined)."""
+    units of n V a^4, with one standard error each (``None`` when undefined).
+
+    ``d_ride`` and ``d_ride_lag`` (n V a^4) are the parts of D_total carried by runs that
+    start with the tracer in the closed-streamline region (the rides) and by their lag
+    terms; ``capture``, ``shell``, ``shell_width`` are the capture weights used and
+    ``capture_drawn``, ``capture_runs``, ``capture_steps`` their cost.
+    """
 
     d_total: float
     d_total_stderr: Optional[float]
@@ -199,6 +213,16 @@ class SplitResult:
     trapped_runs: int
     steps: int
     inside_body: int
+    d_ride: float
+    d_ride_stderr: Optional[float]
+    d_ride_lag: float
+    d_ride_lag_stderr: Optional[float]
+    capture: float
+    shell: float
+    shell_width: float
+    capture_drawn: int
+    capture_runs: int
+    capture_steps: int
     wall_s: float
     beta: float
     lam: float
@@ -290,6 +314,7 @@ class RunResult:
     name: str
     seed: int
     drr: Optional[DrrResult]
+    scan: Optional[ScanResult]
     split: Optional[List[SplitResult]]
     msd: Optional[MsdTable]
     out: Optional[str]
@@ -422,9 +447,9 @@ def scan(
     box: Optional[Union[Quantity, Sequence[Quantity]]] = None,
     bc: Union[str, Sequence[str]] = ("periodic", "antipodal"),
     values: Optional[Sequence[float]] = None,
-    x_from: float = 0.01,
-    x_to: float = 10.0,
-    points: int = 13,
+    x_from: Optional[float] = None,
+    x_to: Optional[float] = None,
+    points: Optional[int] = None,
     exclusion: Optional[Quantity] = None,
     samples: Optional[Union[int, float]] = None,
     rel_error: Optional[float] = None,
@@ -445,9 +470,11 @@ def scan(
     """Sweep D/D_bulk against lam/L in boxes (``box`` = one side or a list, each convention
     of ``bc``) or against lam in open space (``box=None``), as ``stir scan``.
 
-    The points are ``values`` (lam/L with boxes, lam in open space) or ``points``
-    log-spaced values from ``x_from`` to ``x_to``. The other keywords are those of
-    :func:`drr`; ``samples`` or ``rel_error`` apply to every point.
+    The points are ``values`` (lam/L with boxes, lam in open space, in the order given) or
+    ``points`` log-spaced values from ``x_from`` to ``x_to`` (defaults 13, 0.01, 10, as
+    ``stir scan --points/--from/--to``), not both. In boxes every (bc, box, value) is a
+    point, in that nesting order. The other keywords are those of :func:`drr`; ``samples``
+    or ``rel_error`` apply to every point.
     """
     if box is not None and isinstance(box, (int, float, str)):
         box = [box]
@@ -461,12 +488,7 @@ def scan(
         threads=threads, force=force, radius=radius, speed=speed, run_law=run_law,
         tumble=tumble, density=density, volume_fraction=volume_fraction, preset=preset,
     )
-    d = _stir.scan(progress=_callback(progress, "scan"), **kw)
-    arrays = {k: np.asarray(d[k]) for k in ScanResult._COLUMNS}
-    for k in arrays:
-        if k not in ("bc", "chain", "samples"):
-            arrays[k] = arrays[k].astype(float)
-    return ScanResult(csv=d["csv"], **arrays)
+    return ScanResult._of(_stir.scan(progress=_callback(progress, "scan"), **kw))
 
 
 def split(
@@ -476,6 +498,9 @@ def split(
     exclusion: Optional[Quantity] = None,
     near_radius: Optional[Quantity] = None,
     tolerance: Optional[float] = None,
+    capture: Optional[float] = None,
+    shell: Optional[float] = None,
+    shell_width: Optional[float] = None,
     samples: Optional[Union[int, float]] = None,
     rel_error: Optional[float] = None,
     max_samples: Optional[Union[int, float]] = None,
@@ -496,11 +521,16 @@ def split(
 
     near_radius: R_near (length; default 5 a): runs passing closer are integrated in the
     full squirmer field; tolerance: the near-field integrator's relative tolerance (default
-    1e-8). The other keywords are those of :func:`drr`.
+    1e-8). capture, shell: weights of the capture and separatrix-shell components of the
+    chains' proposal, each in [0, 0.9] with capture + shell <= 0.9; shell_width: the shell's
+    half-width in cos(theta), in (0, 1). None of the three: the defaults of ``stir split``
+    (by |beta| and lam); a missing one takes its default; ``capture=0, shell=0`` is the
+    natural-rate estimator. The other keywords are those of :func:`drr`.
     """
     kw = _kw(
         beta=beta, lam=lam, exclusion=exclusion, near_radius=near_radius,
-        tolerance=tolerance, samples=samples, rel_error=rel_error,
+        tolerance=tolerance, capture=capture, shell=shell, shell_width=shell_width,
+        samples=samples, rel_error=rel_error,
         max_samples=max_samples, chain=chain, seed=seed, threads=threads, force=force,
         radius=radius, speed=speed, run_law=run_law, tumble=tumble, density=density,
         preset=preset,
@@ -563,10 +593,11 @@ def run(
     overwrite: bool = False,
     progress: Progress = None,
 ) -> RunResult:
-    """Every measure of ``scene`` (``[measure.drr]``, ``[measure.split]``, ``[measure.msd]``),
-    as ``stir run``; writes the output set (drr.csv, msd.csv, summary.csv, plots, scene.toml,
-    manifest) into ``out`` when given. seed, threads override ``[run]``. ``[measure.scan]`` is
-    not run from Python yet (raises :class:`SceneError`).
+    """Every measure of ``scene`` (``[measure.scan]``, ``[measure.drr]``, ``[measure.split]``,
+    ``[measure.msd]``), as ``stir run`` (with a ``[measure.scan]``, ``[measure.drr]`` gives
+    the sweep's stopping rule and is not run alone); writes the output set (scan.csv,
+    drr.csv, msd.csv, summary.csv, msd.svg, scene.toml, manifest) into ``out`` when given.
+    seed, threads override ``[run]``.
     """
     kw = _kw(
         out=None if out is None else os.fspath(out), seed=seed, threads=threads,
@@ -577,6 +608,7 @@ def run(
         name=d["name"],
         seed=d["seed"],
         drr=DrrResult._of(d["drr"]) if "drr" in d else None,
+        scan=ScanResult._of(d["scan"]) if "scan" in d else None,
         split=[SplitResult(**s) for s in d["split"]] if "split" in d else None,
         msd=MsdTable._of(d["msd"]) if "msd" in d else None,
         out=None if out is None else os.fspath(out),

@@ -64,6 +64,16 @@ class SplitResult:
     trapped_runs: int
     steps: int
     inside_body: int
+    d_ride: float
+    d_ride_stderr: Optional[float]
+    d_ride_lag: float
+    d_ride_lag_stderr: Optional[float]
+    capture: float
+    shell: float
+    shell_width: float
+    capture_drawn: int
+    capture_runs: int
+    capture_steps: int
     wall_s: float
     beta: float
     lam: float
@@ -111,6 +121,7 @@ class RunResult:
     name: str
     seed: int
     drr: Optional[DrrResult]
+    scan: Optional[ScanResult]
     split: Optional[List[SplitResult]]
     msd: Optional[MsdTable]
     out: Optional[str]
@@ -180,9 +191,9 @@ def scan(
     box: Optional[Union[Quantity, Sequence[Quantity]]] = ...,
     bc: Union[str, Sequence[str]] = ...,
     values: Optional[Sequence[float]] = ...,
-    x_from: float = ...,
-    x_to: float = ...,
-    points: int = ...,
+    x_from: Optional[float] = ...,
+    x_to: Optional[float] = ...,
+    points: Optional[int] = ...,
     exclusion: Optional[Quantity] = ...,
     samples: Optional[Union[int, float]] = ...,
     rel_error: Optional[float] = ...,
@@ -207,6 +218,9 @@ def split(
     exclusion: Optional[Quantity] = ...,
     near_radius: Optional[Quantity] = ...,
     tolerance: Optional[float] = ...,
+    capture: Optional[float] = ...,
+    shell: Optional[float] = ...,
+    shell_width: Optional[float] = ...,
     samples: Optional[Union[int, float]] = ...,
     rel_error: Optional[float] = ...,
     max_samples: Optional[Union[int, float]] = ...,

@@ -1,8 +1,28 @@
+import pathlib
+
 import numpy as np
 import pytest
 
 import stir
-from conftest import cli, csv_rows, same_but_wall
+from conftest import cli, csv_rows
+
+ROOT = pathlib.Path(__file__).resolve().parents[2]
+
+
+# The columns of `stir split --csv` and their SplitResult attributes.
+SPLIT_COLUMNS = {
+    "beta": "beta", "lambda": "lam", "near_radius": "near_radius", "samples": "samples",
+    "capture_weight": "capture", "shell_weight": "shell",
+    **{k: k for k in ("d_total", "d_rr", "d_entr", "residual", "d_ride", "d_ride_lag")},
+    **{k + "_stderr": k + "_stderr"
+       for k in ("d_total", "d_rr", "d_entr", "residual", "d_ride", "d_ride_lag")},
+}
+
+
+def same_split(row: dict, r) -> None:
+    """Every numeric column of the binary's CSV row equals the result's attribute."""
+    for col, attr in SPLIT_COLUMNS.items():
+        assert float(row[col]) == getattr(r, attr), col
 
 
 def test_split_sums_and_matches_the_cli(stir_bin):
@@ -10,11 +30,31 @@ def test_split_sums_and_matches_the_cli(stir_bin):
     assert r.d_total == pytest.approx(r.d_rr + r.d_entr + r.residual, rel=1e-9)
     for e in (r.d_total_stderr, r.d_rr_stderr, r.residual_stderr):
         assert e is not None and e > 0
+    # β = 2 has a closed-streamline region: the default draws capture components.
+    assert 0 < r.capture <= 0.9 and r.capture_drawn > 0 and r.d_ride > 0
     [a] = csv_rows(cli(stir_bin, "split", "--beta", "2", "--lambda", "30", "--samples", "2e4",
                        "--seed", "4", "--csv", "--quiet"))
-    for k in ("d_total", "d_total_stderr", "d_rr", "d_entr", "residual", "residual_stderr"):
-        assert float(a[k]) == getattr(r, k), k
-    assert int(a["samples"]) == r.samples
+    same_split(a, r)
+
+
+@pytest.mark.parametrize(
+    "kw, flags",
+    [
+        (dict(capture=0, shell=0), ["--capture", "0", "--shell", "0"]),
+        (dict(capture=0.3, shell=0.2, shell_width=0.2),
+         ["--capture", "0.3", "--shell", "0.2", "--shell-width", "0.2"]),
+        (dict(shell=0.1), ["--shell", "0.1"]),
+    ],
+)
+def test_split_capture_keywords_match_the_cli_flags(stir_bin, kw, flags):
+    r = stir.split(beta=2, lam=30, samples=4e3, seed=6, **kw)
+    [a] = csv_rows(cli(stir_bin, "split", "--beta", "2", "--lambda", "30", "--samples", "4e3",
+                       "--seed", "6", "--csv", "--quiet", *flags))
+    same_split(a, r)
+    for k, v in kw.items():
+        assert getattr(r, k) == v
+    if kw.get("capture") == 0 and kw.get("shell") == 0:
+        assert r.capture_drawn == 0 and r.capture_runs == 0
 
 
 def test_split_errors_name_the_keyword():
@@ -22,6 +62,29 @@ def test_split_errors_name_the_keyword():
         stir.split(beta=2, lam=30, near_radius=-1)
     with pytest.raises(stir.SceneError, match="tolerance"):
         stir.split(beta=2, lam=30, tolerance=2.0)
+    with pytest.raises(stir.SceneError, match=r"capture = 0.95: must be a number in \[0, 0.9\]"):
+        stir.split(beta=2, lam=30, capture=0.95)
+    with pytest.raises(stir.SceneError, match=r"shell = -0.1: must be a number in \[0, 0.9\]"):
+        stir.split(beta=2, lam=30, shell=-0.1)
+    with pytest.raises(stir.SceneError, match="shell = 0.5: must be at most 0.9 minus capture"):
+        stir.split(beta=2, lam=30, capture=0.5, shell=0.5)
+    with pytest.raises(stir.SceneError, match=r"shell_width = 1: must be a number in \(0, 1\)"):
+        stir.split(beta=2, lam=30, shell_width=1)
+    with pytest.raises(stir.SceneError, match="capture = 'x': must be a number"):
+        stir.split(beta=2, lam=30, capture="x")
+
+
+def test_run_of_a_split_sweep_is_bitwise_the_cli_run(stir_bin, tmp_path):
+    # Four points (two β, two λ): each point draws from a block range of its own, as the
+    # binary's sweep does.
+    scene = ROOT / "tests" / "golden" / "scenes" / "split_sweep.toml"
+    r = stir.run(stir.Scene.from_toml(scene))
+    assert len(r.split) == 4 and len({s.d_total for s in r.split}) == 4
+    cli(stir_bin, "run", str(scene), "--out", str(tmp_path / "cli"), "--quiet")
+    rows = csv_rows((tmp_path / "cli" / "split.csv").read_text())
+    assert len(rows) == 4
+    for row, s in zip(rows, r.split):
+        same_split(row, s)
 
 
 def test_pdf_arrays_and_bits_equal_to_the_cli(stir_bin):
