@@ -666,12 +666,18 @@ fn drr_dict<'py>(py: Python<'py>, cfg: &DrrConfig, r: &DrrResult) -> PyResult<Bo
     Ok(d)
 }
 
+/// The split `r` of `cfg` (a point of `scene`), with `csv`: its row of `split.csv` (the text
+/// of `stir split --csv`, with the physical columns when the scene has units).
 fn split_dict<'py>(
     py: Python<'py>,
+    scene: &Scene,
     cfg: &SplitConfig,
     r: &SplitResult,
 ) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
+    let row = stir::measure::split_out::SplitRow::new(cfg, r);
+    let csv = stir::measure::split_out::split_csv(&[row], scene.units).map_err(stir_err)?;
+    d.set_item("csv", String::from_utf8_lossy(&csv).to_string())?;
     est(&d, "d_total", &r.d_total)?;
     est(&d, "d_rr", &r.d_rr)?;
     est(&d, "d_entr", &r.d_entr)?;
@@ -891,7 +897,7 @@ fn split<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Boun
     let r = r
         .first()
         .ok_or_else(|| StirError::new_err("the split gave no result"))?;
-    split_dict(py, &configs[0], r)
+    split_dict(py, &scene, &configs[0], r)
 }
 
 /// `stir.pdf(**kw)`: the time-free prediction of the displacement distribution.
@@ -1433,17 +1439,14 @@ fn run<'py>(
         let results = run_sweep(py, base, sweep, cb.as_ref())?;
         let d = scan_dict(py, sweep, &results)?;
         if let Some(o) = out.as_mut() {
-            let rows: Vec<DrrRow> = results.iter().map(|(c, r)| DrrRow::new(c, r)).collect();
-            o.write("scan.csv", &stir::output::csv_of(&rows).map_err(stir_err)?)
-                .map_err(stir_err)?;
+            stir::measure::drr_out::stage_scan(o, sweep, &results).map_err(stir_err)?;
         }
         result.set_item("scan", d)?;
     }
     if let Some(cfg) = &drr_cfg {
         let r = run_drr(py, cfg, cb.as_ref())?;
         if let Some(o) = out.as_mut() {
-            o.write("drr.csv", &drr_csv(&scene, cfg, &r)?)
-                .map_err(stir_err)?;
+            stir::measure::drr_out::stage_drr(&scene, cfg, &r, o).map_err(stir_err)?;
         }
         result.set_item("drr", drr_dict(py, cfg, &r)?)?;
     }
@@ -1451,7 +1454,11 @@ fn run<'py>(
         let list = PyList::empty(py);
         let results = run_splits(py, configs, cb.as_ref())?;
         for (cfg, r) in configs.iter().zip(&results) {
-            list.append(split_dict(py, cfg, r)?)?;
+            list.append(split_dict(py, &scene, cfg, r)?)?;
+        }
+        if let Some(o) = out.as_mut() {
+            stir::measure::split_out::stage_splits(&scene, configs, &results, o)
+                .map_err(stir_err)?;
         }
         result.set_item("split", list)?;
     }

@@ -194,7 +194,8 @@ class SplitResult:
     ``d_ride`` and ``d_ride_lag`` (n V a^4) are the parts of D_total carried by runs that
     start with the tracer in the closed-streamline region (the rides) and by their lag
     terms; ``capture``, ``shell``, ``shell_width`` are the capture weights used and
-    ``capture_drawn``, ``capture_runs``, ``capture_steps`` their cost.
+    ``capture_drawn``, ``capture_runs``, ``capture_steps`` their cost. ``csv`` is the text of
+    ``stir split --csv`` (the same bytes but ``wall_s``).
     """
 
     d_total: float
@@ -229,6 +230,7 @@ class SplitResult:
     near_radius: float
     tolerance: float
     seed: int
+    csv: str = field(repr=False, default="")
 
 
 @dataclass(frozen=True)

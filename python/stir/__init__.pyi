@@ -80,6 +80,7 @@ class SplitResult:
     near_radius: float
     tolerance: float
     seed: int
+    csv: str
 
 class PdfResult:
     t: np.ndarray

@@ -52,8 +52,9 @@ def test_run_of_a_scan_scene_is_bitwise_the_cli_run(stir_bin, tmp_path):
     for ra, rb in zip(a, b):
         same_but_wall(ra, rb)
     assert [float(row["ratio"]) for row in a] == list(r.scan.ratio)
-    for name in ("scene.toml", "manifest.toml"):
-        assert (tmp_path / "py" / name).is_file()
+    for name in ("scan.svg", "scene.toml"):
+        assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes()
+    assert (tmp_path / "py" / "manifest.toml").is_file()
 
 
 def test_scan_errors_name_the_keyword():

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import stir
-from conftest import cli, csv_rows
+from conftest import cli, csv_rows, same_but_wall
 
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
@@ -20,7 +20,10 @@ SPLIT_COLUMNS = {
 
 
 def same_split(row: dict, r) -> None:
-    """Every numeric column of the binary's CSV row equals the result's attribute."""
+    """The binary's CSV row is the result's `csv` (every column but the wall time), and each
+    numeric column equals the result's attribute."""
+    [mine] = csv_rows(r.csv)
+    same_but_wall(row, mine)
     for col, attr in SPLIT_COLUMNS.items():
         assert float(row[col]) == getattr(r, attr), col
 
@@ -78,13 +81,17 @@ def test_run_of_a_split_sweep_is_bitwise_the_cli_run(stir_bin, tmp_path):
     # Four points (two β, two λ): each point draws from a block range of its own, as the
     # binary's sweep does.
     scene = ROOT / "tests" / "golden" / "scenes" / "split_sweep.toml"
-    r = stir.run(stir.Scene.from_toml(scene))
+    r = stir.run(stir.Scene.from_toml(scene), out=tmp_path / "py")
     assert len(r.split) == 4 and len({s.d_total for s in r.split}) == 4
     cli(stir_bin, "run", str(scene), "--out", str(tmp_path / "cli"), "--quiet")
     rows = csv_rows((tmp_path / "cli" / "split.csv").read_text())
     assert len(rows) == 4
     for row, s in zip(rows, r.split):
         same_split(row, s)
+    for row, mine in zip(rows, csv_rows((tmp_path / "py" / "split.csv").read_text())):
+        same_but_wall(row, mine)
+    for name in ("split.svg", "scene.toml"):
+        assert (tmp_path / "py" / name).read_bytes() == (tmp_path / "cli" / name).read_bytes()
 
 
 def test_pdf_arrays_and_bits_equal_to_the_cli(stir_bin):
