@@ -391,6 +391,16 @@ fn the_scenes_page_names_every_scenario() {
 #[test]
 fn the_readme_states_the_test_command_that_ci_runs() {
     let ci = fs::read_to_string(repo().join(".ci/run")).unwrap();
-    assert!(ci.lines().any(|l| l.trim() == "cargo test --release"));
-    assert!(readme().contains("cargo test --release"));
+    // The README's test command is `scripts/test-all` (the Rust suite, then the Python one);
+    // `.ci/run` runs exactly it, and it runs `cargo test --release` first.
+    assert!(ci.lines().any(|l| l.trim() == "scripts/test-all"), "{ci}");
+    assert!(
+        readme().contains("\nscripts/test-all "),
+        "README's test command"
+    );
+    let all = fs::read_to_string(repo().join("scripts/test-all")).unwrap();
+    assert!(
+        all.lines().any(|l| l.trim() == "cargo test --release"),
+        "{all}"
+    );
 }

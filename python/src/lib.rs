@@ -654,6 +654,7 @@ fn drr_dict<'py>(py: Python<'py>, cfg: &DrrConfig, r: &DrrResult) -> PyResult<Bo
     d.set_item("runs", r.runs)?;
     d.set_item("excluded_runs", r.excluded_runs)?;
     d.set_item("wall_s", r.wall_s)?;
+    d.set_item("warnings", r.warnings.clone())?;
     d.set_item("lam", m.run_law.mean())?;
     d.set_item("box", m.domain.side())?;
     d.set_item("bc", m.domain.boundary().name())?;

@@ -127,6 +127,9 @@ class DrrResult:
     exclusion: float
     density: float
     seed: int
+    warnings: List[str] = field(default_factory=list)
+    """What the estimate's user should know: an automatic chain cut with tumble correlation
+    left (the long-time D is low), or every run excluded (then 0 ± 0 is no measurement)."""
     csv: str = field(repr=False, default="")
     """The row of ``stir drr --csv`` (header and one line), the same bytes as the binary's
     except ``wall_s``."""

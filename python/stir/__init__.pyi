@@ -45,6 +45,7 @@ class DrrResult:
     exclusion: float
     density: float
     seed: int
+    warnings: List[str]
     csv: str
 
 class SplitResult:

@@ -154,3 +154,17 @@ def test_two_threads_at_once_both_progress_and_python_runs_meanwhile():
     # Each is what it would be alone.
     alone = stir.drr(seed=1, **kw)
     assert results[0].ratio == alone.ratio and results[0].d_stderr == alone.d_stderr
+
+
+def test_warnings_say_when_the_estimate_cannot_be_trusted():
+    # A tumble correlation still 0.53 after the automatic chain's 64 lags: the D is low.
+    r = stir.drr(tumble="cos:-0.99", samples=4096)
+    assert len(r.warnings) == 1 and "needs about 917 lags" in r.warnings[0], r.warnings
+    # Every run excluded: 0 ± 0 is no measurement.
+    r = stir.drr(lam=1e-8, samples=4096)
+    assert r.ratio == 0 and any("every one of the 4096 runs" in w for w in r.warnings)
+    # A converged estimate has none.
+    assert stir.drr(samples=4096).warnings == []
+    # A tumble law that never decorrelates is refused with an automatic chain.
+    with pytest.raises(stir.SceneError, match="never decorrelate"):
+        stir.drr(tumble="angle:180", samples=4096)

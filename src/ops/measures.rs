@@ -1,8 +1,9 @@
 //! The measures of a scene behind one interface: each `[measure.*]` table that `stir run` runs
 //! is a [`Measure`] (its work estimate, its journaled run, its outputs), and
 //! [`measures_of`] builds them from a validated scene, checking every journal header before
-//! any output folder is touched. The binary's `stir run` and the Python bindings are loops
-//! over these; nothing here writes to a terminal: progress is the driver's callback
+//! any output folder is touched. The binary's `stir run` is a loop over these (the Python
+//! bindings call the estimators and the same staging, `crate::measure::drr_out` and
+//! `split_out`, directly); nothing here writes to a terminal: progress is the driver's callback
 //! ([`crate::driver::Progress`]) and what a measure has to say comes back as lines.
 
 use std::path::Path;
