@@ -1576,6 +1576,200 @@ fn msd_dict<'py>(py: Python<'py>, r: &stir::engine::MsdResult) -> PyResult<Bound
 }
 
 /// The native module `stir._stir`.
+// ---------------------------------------------------------------------------------------------
+// Straight passes (`stir pass`).
+
+/// A `stir.straight_pass()` keyword out of its range: the rule of the CLI's `stir pass`
+/// (`src/cli/pass.rs`), under the keyword's name.
+fn pass_check(ok: bool, label: &str, key: &str, x: f64, rule: &str) -> PyResult<()> {
+    if ok {
+        Ok(())
+    } else {
+        Err(SceneError::new_err(format!(
+            "{label}: {key} = {}: {rule}",
+            stir::scene::error::fmt_num(x)
+        )))
+    }
+}
+
+/// A list of plain numbers (or one).
+fn num_list(kw: &Kw<'_>, key: &str) -> PyResult<Vec<f64>> {
+    let Some(v) = kw.take(key)? else {
+        return Ok(Vec::new());
+    };
+    let one = |x: &Bound<'_, PyAny>| -> PyResult<f64> {
+        if x.is_instance_of::<PyBool>() || x.is_instance_of::<PyString>() {
+            return Err(kw.value_error(key, x, "must be a number or a sequence of numbers"));
+        }
+        x.extract::<f64>()
+            .map_err(|_| kw.value_error(key, x, "must be a number or a sequence of numbers"))
+    };
+    if v.is_instance_of::<PyString>() || v.extract::<f64>().is_ok() {
+        return Ok(vec![one(&v)?]);
+    }
+    let mut out = Vec::new();
+    for x in v
+        .try_iter()
+        .map_err(|_| kw.value_error(key, &v, "must be a number or a sequence of numbers"))?
+    {
+        out.push(one(&x?)?);
+    }
+    Ok(out)
+}
+
+/// `stir.straight_pass(**kw)`: the CLI's `stir pass` (one straight pass per `rho`, and with
+/// `drift=True` the drift volume and entrainment integral), the same library calls.
+#[pyfunction]
+#[pyo3(signature = (**kw))]
+fn straight_pass<'py>(
+    py: Python<'py>,
+    kw: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    use stir::kernel::near_field::{
+        drift_integrals, straight_pass, DriftRow, PassRow, DEFAULT_TOLERANCE, TOL_MAX, TOL_MIN,
+    };
+    use stir::scene::error::fmt_num;
+    let label = "stir.straight_pass()";
+    let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
+    let beta = kw.num("beta")?.unwrap_or(2.0);
+    let rhos = num_list(&kw, "rho")?;
+    let length = kw.num("length")?.unwrap_or(1000.0);
+    let radius = kw.num("radius")?.unwrap_or(1.0);
+    let speed = kw.num("speed")?.unwrap_or(1.0);
+    let tol = kw.num("tolerance")?.unwrap_or(DEFAULT_TOLERANCE);
+    let drift = kw.flag("drift")?;
+    let rho_max = kw.num("rho_max")?;
+    kw.finish()?;
+    // The checks of `stir pass` (src/cli/pass.rs), in its order.
+    pass_check(
+        beta.is_finite() && beta.abs() <= 1e6,
+        label,
+        "beta",
+        beta,
+        "must be a finite number with |beta| ≤ 1e6",
+    )?;
+    for (key, x) in [("radius", radius), ("speed", speed), ("length", length)] {
+        pass_check(
+            x.is_finite() && x > 0.0,
+            label,
+            key,
+            x,
+            "must be a finite number > 0",
+        )?;
+    }
+    for &r in &rhos {
+        pass_check(
+            r.is_finite() && r >= 0.0,
+            label,
+            "rho",
+            r,
+            "must be a finite number ≥ 0",
+        )?;
+    }
+    pass_check(
+        tol.is_finite() && (TOL_MIN..=TOL_MAX).contains(&tol),
+        label,
+        "tolerance",
+        tol,
+        &format!(
+            "must be a relative tolerance in [{}, {}]",
+            fmt_num(TOL_MIN),
+            fmt_num(TOL_MAX)
+        ),
+    )?;
+    let rho_max = rho_max.unwrap_or(30.0 * radius);
+    pass_check(
+        rho_max.is_finite() && rho_max > 0.0,
+        label,
+        "rho_max",
+        rho_max,
+        "must be a finite number > 0",
+    )?;
+    if rhos.is_empty() && !drift {
+        return Err(SceneError::new_err(format!(
+            "{label}: rho = (none): give impact parameters (rho=[0.5, 1, 2]) or drift=True"
+        )));
+    }
+    let sq = stir::kernel::squirmer::Squirmer::new(&stir::swimmer::SwimmerParams {
+        radius,
+        speed,
+        beta,
+    });
+    let (passes, rows, drift_out) = py.detach(|| {
+        let mut passes = Vec::with_capacity(rhos.len());
+        let mut rows = Vec::with_capacity(rhos.len());
+        for &rho in &rhos {
+            let t0 = std::time::Instant::now();
+            let p = straight_pass(&sq, rho, length, tol);
+            rows.push(PassRow::new(beta, &p, t0.elapsed().as_secs_f64()));
+            passes.push(p);
+        }
+        let d = drift.then(|| {
+            let t0 = std::time::Instant::now();
+            let d = drift_integrals(&sq, length, rho_max, tol);
+            (d, DriftRow::new(&d, t0.elapsed().as_secs_f64()))
+        });
+        (passes, rows, d)
+    });
+    // The text of `stir pass --csv`: the pass rows, then the drift row.
+    let mut csv = Vec::new();
+    if !rows.is_empty() {
+        csv.extend(stir::output::csv_of(&rows).map_err(stir_err)?);
+    }
+    if let Some((_, row)) = &drift_out {
+        csv.extend(stir::output::csv_of(&[row]).map_err(stir_err)?);
+    }
+    let d = PyDict::new(py);
+    d.set_item("beta", beta)?;
+    d.set_item("length", length)?;
+    d.set_item("radius", radius)?;
+    d.set_item("speed", speed)?;
+    d.set_item("tolerance", tol)?;
+    d.set_item("rho", passes.iter().map(|p| p.rho).collect::<Vec<_>>())?;
+    d.set_item("dz", passes.iter().map(|p| p.dz).collect::<Vec<_>>())?;
+    d.set_item("drho", passes.iter().map(|p| p.drho).collect::<Vec<_>>())?;
+    d.set_item(
+        "psi_error",
+        passes.iter().map(|p| p.psi_error).collect::<Vec<_>>(),
+    )?;
+    d.set_item("steps", passes.iter().map(|p| p.steps).collect::<Vec<_>>())?;
+    d.set_item(
+        "rejected",
+        passes.iter().map(|p| p.rejected).collect::<Vec<_>>(),
+    )?;
+    d.set_item(
+        "body_contacts",
+        passes.iter().map(|p| p.body_contacts).collect::<Vec<_>>(),
+    )?;
+    d.set_item(
+        "trapped",
+        passes.iter().map(|p| p.trapped).collect::<Vec<_>>(),
+    )?;
+    d.set_item(
+        "complete",
+        passes.iter().map(|p| p.complete).collect::<Vec<_>>(),
+    )?;
+    d.set_item("wall_s", rows.iter().map(|r| r.wall_s).collect::<Vec<_>>())?;
+    if let Some((r, row)) = &drift_out {
+        let dd = PyDict::new(py);
+        dd.set_item("drift_volume", r.drift_volume)?;
+        dd.set_item("drift_volume_error", r.drift_volume_error)?;
+        dd.set_item("entrainment", r.entrainment)?;
+        dd.set_item("entrainment_error", r.entrainment_error)?;
+        dd.set_item("rho_min", r.rho_min)?;
+        dd.set_item("rho_max", r.rho_max)?;
+        dd.set_item("length", r.length)?;
+        dd.set_item("passes", r.passes)?;
+        dd.set_item("converged", r.converged)?;
+        dd.set_item("wall_s", row.wall_s)?;
+        d.set_item("drift", dd)?;
+    } else {
+        d.set_item("drift", py.None())?;
+    }
+    d.set_item("csv", String::from_utf8_lossy(&csv).to_string())?;
+    Ok(d)
+}
+
 #[pymodule]
 fn _stir(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
@@ -1594,5 +1788,6 @@ fn _stir(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(scan, m)?)?;
     m.add_function(wrap_pyfunction!(quickstart, m)?)?;
     m.add_function(wrap_pyfunction!(run, m)?)?;
+    m.add_function(wrap_pyfunction!(straight_pass, m)?)?;
     Ok(())
 }

@@ -30,8 +30,10 @@ from . import _stir
 from ._stir import SceneError, StirError, TooMuchWork
 
 __all__ = [
+    "DriftIntegrals",
     "DrrResult",
     "MsdTable",
+    "PassResult",
     "PdfResult",
     "RunResult",
     "ScanResult",
@@ -46,6 +48,7 @@ __all__ = [
     "run",
     "scan",
     "split",
+    "straight_pass",
 ]
 
 __version__: str = _stir.__version__
@@ -233,6 +236,58 @@ class SplitResult:
     near_radius: float
     tolerance: float
     seed: int
+    csv: str = field(repr=False, default="")
+
+
+@dataclass(frozen=True)
+class DriftIntegrals:
+    """The drift integrals of straight passes over the starts rho in [rho_min, rho_max]
+    (:func:`straight_pass` with ``drift=True``).
+
+    ``drift_volume`` = integral of dz 2 pi rho d rho / a^3 and ``entrainment`` = (1/6)
+    integral of |Delta|^2 2 pi rho d rho / a^4 (D_entr per unit active flux n V, in a^4), each
+    with its quadrature error estimate; ``passes`` straight passes were integrated,
+    ``converged`` is whether every piece met its quadrature target.
+    """
+
+    drift_volume: float
+    drift_volume_error: float
+    entrainment: float
+    entrainment_error: float
+    rho_min: float
+    rho_max: float
+    length: float
+    passes: int
+    converged: bool
+    wall_s: float
+
+
+@dataclass(frozen=True)
+class PassResult:
+    """Straight passes of one squirmer past a tracer (:func:`straight_pass`, the CLI's
+    ``stir pass``): one entry per impact parameter ``rho`` of the arrays ``dz`` (lab
+    displacement along the path), ``drho`` (away from it), ``psi_error`` (stream-function
+    drift), ``steps``, ``rejected``, ``body_contacts``, ``trapped``, ``complete`` and
+    ``wall_s``; ``drift`` the :class:`DriftIntegrals` (``None`` without ``drift=True``).
+    ``csv`` is the text of ``stir pass --csv`` (the same bytes but ``wall_s``).
+    """
+
+    beta: float
+    length: float
+    radius: float
+    speed: float
+    tolerance: float
+    rho: np.ndarray
+    dz: np.ndarray
+    drho: np.ndarray
+    psi_error: np.ndarray
+    steps: np.ndarray
+    rejected: np.ndarray
+    body_contacts: np.ndarray
+    trapped: np.ndarray
+    complete: np.ndarray
+    wall_s: np.ndarray
+    drift: Optional[DriftIntegrals]
     csv: str = field(repr=False, default="")
 
 
@@ -618,3 +673,41 @@ def run(
         msd=MsdTable._of(d["msd"]) if "msd" in d else None,
         out=None if out is None else os.fspath(out),
     )
+
+
+def straight_pass(
+    *,
+    beta: Optional[float] = None,
+    rho: Union[None, float, Sequence[float]] = None,
+    length: Optional[float] = None,
+    radius: Optional[float] = None,
+    speed: Optional[float] = None,
+    tolerance: Optional[float] = None,
+    drift: bool = False,
+    rho_max: Optional[float] = None,
+) -> PassResult:
+    """Straight passes of one squirmer past a tracer, as ``stir pass``: the swimmer moves
+    along +z from z = -length/2 to +length/2 past the tracer's start (rho, 0, 0), integrated
+    in the full squirmer field with the tracer moving.
+
+    beta: dipole strength (default 2); rho: impact parameters (a number or a sequence, each
+    >= 0); length: path length S (default 1000); radius, speed: a and V (plain numbers,
+    default 1); tolerance: the integrator's relative tolerance (default 1e-8, in [1e-14,
+    1e-2]); drift: also the drift volume and entrainment integral over rho in [0, rho_max]
+    (default rho_max = 30 radius). Give ``rho`` or ``drift=True``.
+    """
+    kw = _kw(
+        beta=beta, rho=rho, length=length, radius=radius, speed=speed, tolerance=tolerance,
+        rho_max=rho_max,
+    )
+    d = _stir.straight_pass(drift=drift, **kw)
+    arrays = {
+        "rho": float, "dz": float, "drho": float, "psi_error": float, "steps": np.int64,
+        "rejected": np.int64, "body_contacts": np.int64, "trapped": bool, "complete": bool,
+        "wall_s": float,
+    }
+    for k, t in arrays.items():
+        d[k] = np.asarray(d[k], dtype=t)
+    if d["drift"] is not None:
+        d["drift"] = DriftIntegrals(**d["drift"])
+    return PassResult(**d)

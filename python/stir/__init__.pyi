@@ -48,6 +48,37 @@ class DrrResult:
     warnings: List[str]
     csv: str
 
+class DriftIntegrals:
+    drift_volume: float
+    drift_volume_error: float
+    entrainment: float
+    entrainment_error: float
+    rho_min: float
+    rho_max: float
+    length: float
+    passes: int
+    converged: bool
+    wall_s: float
+
+class PassResult:
+    beta: float
+    length: float
+    radius: float
+    speed: float
+    tolerance: float
+    rho: np.ndarray
+    dz: np.ndarray
+    drho: np.ndarray
+    psi_error: np.ndarray
+    steps: np.ndarray
+    rejected: np.ndarray
+    body_contacts: np.ndarray
+    trapped: np.ndarray
+    complete: np.ndarray
+    wall_s: np.ndarray
+    drift: Optional[DriftIntegrals]
+    csv: str
+
 class SplitResult:
     d_total: float
     d_total_stderr: Optional[float]
@@ -269,3 +300,14 @@ def run(
     overwrite: bool = ...,
     progress: Progress = ...,
 ) -> RunResult: ...
+def straight_pass(
+    *,
+    beta: Optional[float] = ...,
+    rho: Union[None, float, Sequence[float]] = ...,
+    length: Optional[float] = ...,
+    radius: Optional[float] = ...,
+    speed: Optional[float] = ...,
+    tolerance: Optional[float] = ...,
+    drift: bool = ...,
+    rho_max: Optional[float] = ...,
+) -> PassResult: ...
