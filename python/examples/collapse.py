@@ -5,6 +5,7 @@ beta = 2, a = V = 1 -- the sweep of scenarios/collapse.toml at a coarser error (
 
     pip install ./python matplotlib
     python python/examples/collapse.py [out.png]    # default out/collapse_python.png
+                                                    # (docs/python_collapse.png: about 35 s)
 """
 
 import os
@@ -32,8 +33,10 @@ def main(path: str = "out/collapse_python.png") -> None:
     for bc in ("periodic", "antipodal"):
         for side in (250.0, 500.0):
             k = (s.bc == bc) & (s.box == side)
+            # L = 500 as large open squares round L = 250's small dots: the two collapse.
             ax.errorbar(s.x[k], s.ratio[k], yerr=s.ratio_stderr[k], color=colors[bc],
-                        marker=markers[side], mfc="none" if side == 500.0 else colors[bc],
+                        marker=markers[side], ms=9 if side == 500.0 else 4,
+                        mfc="none" if side == 500.0 else colors[bc],
                         ls="-" if side == 250.0 else "--", capsize=2,
                         label=f"{bc}, L = {side:g}")
     ax.axhline(1.0, color="gray", lw=0.8, ls=":", label="D_bulk")
@@ -42,7 +45,8 @@ def main(path: str = "out/collapse_python.png") -> None:
     ax.set_xscale("log")
     ax.set_xlabel("λ/L (run length / box side)")
     ax.set_ylabel("D/D_bulk")
-    ax.set_title("Collapse of D/D_bulk onto g(λ/L) (β = 2, point dipoles)")
+    ax.set_title("Collapse of D/D_bulk onto g(λ/L): L = 250 and 500 coincide\n"
+                 "(β = 2, point dipoles)", fontsize=11)
     ax.legend(fontsize=8)
     ax.text(0.01, 0.02, f"stir.scan, rel_error 2%, {s.ratio.size} points, {wall:.0f} s",
             transform=ax.transAxes, fontsize=7, color="gray")

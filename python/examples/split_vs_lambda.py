@@ -1,7 +1,8 @@
 """The entrainment-reorientation split against the run length: D_rr/D_total,
 D_entr/D_total and residual/D_total for beta = -2, -1, 1, 2 and lam from 10 a to 1000 a
-(open space, a = V = 1), each point one stir.split at a coarse error (SAMPLES chains;
-docs/split.md has the tables at 0.5-1%). Error bars are one standard error.
+(open space, a = V = 1), each point one stir.split at a coarse error (SAMPLES chains, the
+default capture weights; docs/split.md has the tables). Error bars are one standard error
+(of the ratio, the two errors taken as independent). About 35 s on 2 cores.
 
     pip install ./python matplotlib
     python python/examples/split_vs_lambda.py [out.png]   # default out/split_python.png
@@ -51,17 +52,20 @@ def main(path: str = "out/split_python.png") -> None:
         for b in BETAS:
             y = np.array([v for v, _ in res[b][p]])
             e = np.array([e for _, e in res[b][p]])
+            # Pullers as large open squares under the pushers' small dots: the split is
+            # nearly even in beta, so the two coincide.
             ax.errorbar(LAMS, y, yerr=e, color=colors[b], marker="o" if b > 0 else "s",
-                        mfc="none" if b < 0 else colors[b], ls="-" if b > 0 else "--",
-                        capsize=2, label=f"β = {b:g} ({'pusher' if b > 0 else 'puller'})")
+                        ms=4 if b > 0 else 9, mfc="none" if b < 0 else colors[b],
+                        ls="-" if b > 0 else "--", capsize=2,
+                        label=f"β = {b:g} ({'pusher' if b > 0 else 'puller'})")
         ax.axhline(0.0, color="gray", lw=0.6, ls=":")
         ax.set_xscale("log")
         ax.set_xlabel("λ/a (mean run length)")
         ax.set_title(titles[p], fontsize=10)
     axes[0].set_ylabel("fraction of D_total")
     axes[0].legend(fontsize=8)
-    fig.suptitle("Split D_total = D_rr + D_entr + residual in open space (stir.split)",
-                 fontsize=11)
+    fig.suptitle("Split D_total = D_rr + D_entr + residual in open space (stir.split); "
+                 "β and −β coincide", fontsize=11)
     fig.text(0.005, 0.01, f"{len(BETAS) * len(LAMS)} points, {SAMPLES:g} chains each, "
              f"{wall:.0f} s", fontsize=7, color="gray")
     fig.tight_layout()
