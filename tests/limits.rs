@@ -510,7 +510,7 @@ fn flag_errors_name_the_flag_the_user_gave() {
         ),
         (
             &["scan", "--box", "50", "--points", "0"],
-            &["--points = 0: must be an integer in [1, 10000]"],
+            &["--points = 0: must be an integer in [2, 10000]"],
             &["--from"],
         ),
         (
@@ -707,4 +707,77 @@ fn wall(csv: &str) -> &str {
         .nth(1)
         .and_then(|r| r.rsplit(',').next())
         .unwrap_or("")
+}
+
+/// Nonsense that used to be accepted: flags a command does not use, a near field inside the
+/// body, a density beyond dilute, a one-point grid between two ends, a negative chain.
+#[test]
+fn nonsense_is_refused_with_the_flag_named() {
+    let tmp = tempfile::tempdir().unwrap();
+    let cases: &[(&[&str], &[&str])] = &[
+        (
+            &["split", "--exclusion", "nan"],
+            &["--exclusion = nan: stir split does not use it"],
+        ),
+        (
+            &["split", "--exclusion", "-1"],
+            &["--exclusion = -1: stir split does not use it"],
+        ),
+        (
+            &["split", "--density", "0.001"],
+            &["--density = 0.001: stir split does not use it"],
+        ),
+        (
+            &["split", "--near-radius", "0.5"],
+            &["--near-radius = 0.5: must exceed the swimmer radius a = 1"],
+        ),
+        (
+            &["split", "--near-radius", "1e-300"],
+            &["--near-radius = 1e-300: must exceed the swimmer radius"],
+        ),
+        (
+            &["drr", "--density", "1e30"],
+            &["--density = 1e30: gives a volume fraction", "dilute"],
+        ),
+        (
+            &["scan", "--points", "1", "--out", "s"],
+            &["--points = 1: must be an integer in [2, "],
+        ),
+        (&["drr", "--chain", "-1"], &["--chain"]),
+    ];
+    for (args, fragments) in cases {
+        let o = stir(tmp.path(), args);
+        assert_refused(&o, 2, fragments, &format!("{args:?}"));
+        assert!(
+            !o.stderr.contains("unexpected argument"),
+            "{args:?}: {}",
+            o.stderr
+        );
+    }
+    assert!(listing(tmp.path()).is_empty());
+    // One point is a grid when its ends coincide.
+    let o = stir(
+        tmp.path(),
+        &[
+            "scan",
+            "--from",
+            "10",
+            "--to",
+            "10",
+            "--points",
+            "1",
+            "--samples",
+            "1000",
+            "--out",
+            "s",
+            "--quiet",
+        ],
+    );
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+    assert_eq!(
+        o.stdout.lines().filter(|l| l.contains("D/D_bulk")).count(),
+        1,
+        "{}",
+        o.stdout
+    );
 }

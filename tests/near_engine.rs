@@ -123,7 +123,15 @@ fn near_field_hard_cases_give_finite_output() {
         ("lambda 0.01", 2.0, "fixed", "length = 0.01,", 30.0, 3.0, 20),
         ("lambda 1e6", 2.0, "fixed", "length = 1e6,", 30.0, 3.0, 20),
         ("straight", 2.0, "infinite", "", 30.0, 3.0, 20),
-        ("R below a", 2.0, "fixed", "length = 10.0,", 30.0, 0.5, 20),
+        (
+            "R just above a",
+            2.0,
+            "fixed",
+            "length = 10.0,",
+            30.0,
+            1.01,
+            20,
+        ),
         ("box 2R + 0.1", 2.0, "fixed", "length = 10.0,", 6.1, 3.0, 20),
         (
             "dense: tracers in bodies",

@@ -326,8 +326,9 @@ fn grid_flags(a: &ScanArgs) -> Result<(), FlagError> {
             from: fmt_num(a.from),
         });
     }
-    if !(1..=MAX_GRID_POINTS).contains(&a.points) {
-        return Err(FlagError::Points(a.points));
+    let min = if a.to == a.from { 1 } else { 2 };
+    if !(min..=MAX_GRID_POINTS).contains(&a.points) {
+        return Err(FlagError::Points { n: a.points, min });
     }
     Ok(())
 }

@@ -59,7 +59,7 @@ pub struct ModelArgs {
     #[arg(long, allow_hyphen_values = true, value_parser = parse_count)]
     pub max_samples: Option<i64>,
     /// Correlation lags in the long-time value: auto or a number.
-    #[arg(long, default_value = "auto", value_parser = parse_chain)]
+    #[arg(long, default_value = "auto", value_parser = parse_chain, allow_hyphen_values = true)]
     pub chain: RawChain,
     /// Master seed.
     #[arg(long, allow_hyphen_values = true, value_parser = parse_count)]
@@ -160,8 +160,17 @@ pub enum FlagError {
         from: String,
     },
     /// `--points` out of range.
-    #[error("command line: --points = {0}: must be an integer in [1, {max}]", max = stir::scene::validate::MAX_GRID_POINTS)]
-    Points(i64),
+    #[error(
+        "command line: --points = {n}: must be an integer in [{min}, {max}] (a grid has both \
+         its ends; one point only when they are equal)",
+        max = stir::scene::validate::MAX_GRID_POINTS
+    )]
+    Points {
+        /// As given.
+        n: i64,
+        /// 2, or 1 when `--from = --to`.
+        min: i64,
+    },
     /// A flag's value outside its range.
     #[error("command line: {flag} = {value}: {rule}")]
     Value {
@@ -233,6 +242,8 @@ const FLAG_KEYS: &[(&str, &str)] = &[
     ("suspension.volume_fraction", "--volume-fraction"),
     ("suspension", "--density/--volume-fraction/--swimmers"),
     ("effects.far_field.exclusion", "--exclusion"),
+    ("effects.near_field.radius", "--near-radius"),
+    ("effects.near_field.tolerance", "--tolerance"),
     ("measure.drr.samples", "--samples"),
     ("measure.drr.rel_error", "--rel-error"),
     ("measure.drr.max_samples", "--max-samples"),

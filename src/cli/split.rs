@@ -107,6 +107,42 @@ fn capture_flags(a: &SplitArgs, cfg: &SplitConfig) -> Result<CaptureChoice, Flag
     Ok(CaptureChoice::Weights(w))
 }
 
+/// The model flags `stir split` takes but does not use are refused rather than ignored: its
+/// results are in units of `n V a⁴` (no density) and its near field replaces the exclusion.
+fn unused_flags(m: &ModelArgs) -> Result<(), FlagError> {
+    let show = |q: &Option<RawQuantity>| q.as_ref().map(|q| q.to_string());
+    let unused = [
+        (
+            "--exclusion",
+            show(&m.exclusion),
+            "stir split does not use it: the near field \
+          (--near-radius) replaces the exclusion",
+        ),
+        (
+            "--density",
+            show(&m.density),
+            "stir split does not use it: its results are in units \
+          of n V a⁴",
+        ),
+        (
+            "--volume-fraction",
+            show(&m.volume_fraction),
+            "stir split does not use it: its \
+          results are in units of n V a⁴",
+        ),
+        (
+            "--swimmers",
+            m.swimmers.map(|n| n.to_string()),
+            "stir split does not use it: the \
+          split is in open space, in units of n V a⁴",
+        ),
+    ];
+    match unused.into_iter().find(|u| u.1.is_some()) {
+        Some((flag, Some(value), rule)) => Err(FlagError::Value { flag, value, rule }),
+        _ => Ok(()),
+    }
+}
+
 /// `stir split`.
 pub fn cmd_split(a: SplitArgs) -> Result<()> {
     let lambda = match (&a.lambda, &a.model.preset) {
@@ -114,6 +150,7 @@ pub fn cmd_split(a: SplitArgs) -> Result<()> {
         (None, Some(_)) => None,
         (None, None) => Some(100.0.into()),
     };
+    unused_flags(&a.model)?;
     let mut raw = a
         .model
         .raw_scene("split", lambda, BcName::Unbounded, None)?;

@@ -29,7 +29,7 @@
 //!   so that the squares summed in the error bars stay finite.
 //! - `n L³` is checked where the swimmer count is resolved (at most `MAX_SWIMMERS`).
 
-use super::Ctx;
+use super::{Ctx, MAX_VOLUME_FRACTION};
 use crate::scene::error::{Num, SceneError};
 use crate::scene::{Scene, SuspensionKey, Sweep};
 use crate::swimmer::RunLaw;
@@ -157,10 +157,36 @@ pub(super) fn check(c: &Ctx, scene: &Scene, explicit_times: bool) -> Result<(), 
         }
     }
     d_bulk(c, scene)?;
+    dilute(c, scene, a)?;
     if let Some(sweep) = &scene.measures.scan {
         scan(c, sweep, a)?;
     }
     msd(c, scene, explicit_times)
+}
+
+/// A density given as such is dilute: its volume fraction `Φ = (4π/3) a³ n` is at most
+/// [`MAX_VOLUME_FRACTION`], the bound of `suspension.volume_fraction` (the model is of
+/// swimmers far apart; a swimmer count in a box is bounded by the box and `MAX_SWIMMERS`).
+fn dilute(c: &Ctx, scene: &Scene, a: f64) -> Result<(), SceneError> {
+    if scene.suspension.given != SuspensionKey::Density {
+        return Ok(());
+    }
+    let n = scene.suspension.density;
+    let phi = 4.0 / 3.0 * std::f64::consts::PI * a3(a) * n;
+    if phi > MAX_VOLUME_FRACTION {
+        return Err(c.value(
+            "suspension.density",
+            Num(n).to_string(),
+            format!(
+                "gives a volume fraction Φ = (4π/3) a³ n = {} with a = {}, above {}: stir's \
+                 model is a dilute suspension",
+                crate::numfmt::sig(phi, 3),
+                Num(a),
+                Num(MAX_VOLUME_FRACTION)
+            ),
+        ));
+    }
+    Ok(())
 }
 
 /// `D_bulk` in range, blaming the factor furthest from 1.

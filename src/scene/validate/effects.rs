@@ -71,6 +71,20 @@ fn near_field(c: &Ctx, n: RawNearField, radius: f64) -> Result<NearField, SceneE
         .radius
         .unwrap_or(RawQuantity::Num(NearField::DEFAULT_RADIUS * radius));
     let r = c.checked(key, &q, Kind::Length, |x| c.positive(key, x))?;
+    if !(r > radius) {
+        // Inside the body the squirmer field is not the fluid's: a near field of radius ≤ a
+        // would never integrate a pass.
+        return Err(c.value(
+            key,
+            q.to_string(),
+            format!(
+                "must exceed the swimmer radius a = {} (the near field is the fluid around the \
+                 body; the default is {} a)",
+                Num(radius),
+                NearField::DEFAULT_RADIUS
+            ),
+        ));
+    }
     let key = "effects.near_field.tolerance";
     let tol = n.tolerance.unwrap_or(NearField::DEFAULT_TOLERANCE);
     if !(tol.is_finite() && (TOL_MIN..=TOL_MAX).contains(&tol)) {
