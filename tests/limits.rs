@@ -781,3 +781,32 @@ fn nonsense_is_refused_with_the_flag_named() {
         o.stdout
     );
 }
+
+/// Output times over 300 decades (from 1e-307): the run ends, its csv keeps every time, and
+/// its plot's log axis keeps the top decades (`stir::output::plot::MAX_DECADES`) instead of
+/// searching ticks among subnormal numbers for ever.
+#[test]
+fn times_over_hundreds_of_decades_are_plotted_in_bounded_time() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo("tests/golden/scenes/straight_antipodal.toml"))
+        .unwrap()
+        .replace(
+            "times = { log = [1.0, 200.0, 8] }",
+            "times = { log = [1e-307, 200.0, 10] }",
+        );
+    assert!(text.contains("1e-307"));
+    std::fs::write(tmp.path().join("wide.toml"), text).unwrap();
+    let o = stir(tmp.path(), &["run", "wide.toml", "--out", "o", "--quiet"]);
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+    let msd = std::fs::read_to_string(tmp.path().join("o/msd.csv")).unwrap();
+    assert_eq!(msd.lines().count(), 11, "{msd}");
+    assert!(msd.lines().nth(1).unwrap().starts_with("1e-307,"), "{msd}");
+    let svg = std::fs::read_to_string(tmp.path().join("o/msd.svg")).unwrap();
+    assert!(
+        svg.contains("<svg") && svg.len() < 2_000_000,
+        "{} bytes",
+        svg.len()
+    );
+    assert!(svg.contains("beyond the axes (a log axis spans at most 40 decades) not drawn"));
+    assert_clean(&tmp.path().join("o"), "wide");
+}

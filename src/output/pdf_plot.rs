@@ -96,6 +96,9 @@ pub fn pdf_svg(plot: &PdfPlot) -> io::Result<String> {
             let s_max = plot.curves.iter().map(|c| c.sigma).fold(0.0, f64::max);
             let a = if s_max > 0.0 { a.max(1e-3 * s_max) } else { a };
             let a = a.min(b / 10.0);
+            // As every log axis (`plot::MAX_DECADES`): no ends among subnormal numbers.
+            let decades = 10f64.powf(super::plot::MAX_DECADES);
+            let (a, c) = (a.max(b / decades), c.max(d / decades));
             (a / 1.5, b * 1.5, c / 3.0, d * 3.0)
         };
         let mut chart = ChartBuilder::on(&chart_area)

@@ -117,6 +117,34 @@ pub(super) fn prepare(series: &[Series], log_x: bool, log_y: bool) -> Vec<Drawn>
         .collect()
 }
 
+/// Keep the points of `series` inside the axis ranges `xr`, `yr` (the plotting library draws
+/// lines beyond its chart), with their error bars cut at the axis ends. Only a log axis of
+/// more than [`MAX_DECADES`] decades leaves points out.
+/// Returns the caption line that says how many were left out, if any.
+pub(super) fn clip_to_axes(
+    series: &mut [Drawn],
+    xr: &Range<f64>,
+    yr: &Range<f64>,
+) -> Option<String> {
+    let mut dropped = 0;
+    for s in series.iter_mut() {
+        let before = s.bars.len();
+        s.bars.retain(|b| xr.contains(&b.0) && yr.contains(&b.1));
+        dropped += before - s.bars.len();
+        for b in s.bars.iter_mut() {
+            b.2 = b.2.max(yr.start);
+            b.3 = b.3.min(yr.end);
+        }
+    }
+    (dropped > 0).then(|| {
+        format!(
+            "{dropped} point{} beyond the axes (a log axis spans at most {MAX_DECADES} decades) \
+             not drawn; the csv files hold every point.",
+            if dropped == 1 { "" } else { "s" }
+        )
+    })
+}
+
 /// A point `(x, y, σ_y)` with its error bar `[lo, hi]`, or `None` when it cannot be drawn.
 /// On a log y axis the bar's lower end is cut at `y/10` rather than reaching ≤ 0.
 pub(super) fn drawable((x, y, e): Point, log_x: bool, log_y: bool) -> Option<Bar> {
@@ -133,7 +161,14 @@ pub(super) fn drawable((x, y, e): Point, log_x: bool, log_y: bool) -> Option<Bar
     Some((x, y, lo, hi))
 }
 
-/// Axis range covering `vals`, padded; a fallback when there are none.
+/// Most decades a log axis spans. Wider ranges (output times from 1e-307) would put the axis
+/// ends among subnormal numbers, where the plotting library's tick search does not end; the
+/// axis then keeps its top `MAX_DECADES` decades and points below it are not drawn (the csv
+/// files hold them all).
+pub const MAX_DECADES: f64 = 40.0;
+
+/// Axis range covering `vals`, padded; a fallback when there are none. A log axis spans at
+/// most [`MAX_DECADES`] decades.
 pub(super) fn axis_range(vals: impl Iterator<Item = f64>, log: bool) -> Range<f64> {
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for v in vals.filter(|v| v.is_finite() && (!log || *v > 0.0)) {
@@ -148,6 +183,7 @@ pub(super) fn axis_range(vals: impl Iterator<Item = f64>, log: bool) -> Range<f6
         if hi <= lo {
             return lo / 2.0..hi * 2.0;
         }
+        let lo = lo.max(hi / 10f64.powf(MAX_DECADES));
         let f = (hi / lo).powf(0.05);
         lo / f..hi * f
     } else {

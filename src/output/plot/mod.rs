@@ -327,6 +327,9 @@ pub fn msd_svg(plot: &MsdPlot) -> io::Result<String> {
         label: c.label.clone(),
     }));
     let yr = axis_range(ys.into_iter(), true);
+    let mut series = series;
+    let mut caption = plot.caption.clone();
+    caption.extend(clip_to_axes(&mut series, &xr, &yr));
     render(&Figure {
         title: &plot.title,
         x_label: &plot.x_label,
@@ -340,7 +343,7 @@ pub fn msd_svg(plot: &MsdPlot) -> io::Result<String> {
         curves,
         hlines: Vec::new(),
         entries,
-        caption: &plot.caption,
+        caption: &caption,
     })
 }
 
@@ -370,6 +373,9 @@ pub fn ratio_svg(plot: &RatioPlot) -> io::Result<String> {
             .chain(hlines.iter().map(|h| h.y)),
         false,
     );
+    let mut series = series;
+    let mut caption = plot.caption.clone();
+    caption.extend(clip_to_axes(&mut series, &xr, &yr));
     let mut entries: Vec<Entry> = series.iter().map(Entry::of_series).collect();
     entries.extend(hlines.iter().map(|h| Entry {
         key: Key::Line {
@@ -392,7 +398,7 @@ pub fn ratio_svg(plot: &RatioPlot) -> io::Result<String> {
         curves: Vec::new(),
         hlines,
         entries,
-        caption: &plot.caption,
+        caption: &caption,
     })
 }
 
@@ -400,6 +406,7 @@ pub fn ratio_svg(plot: &RatioPlot) -> io::Result<String> {
 // Layout (pixels of the SVG canvas) and fonts (plotters sizes; the SVG font-size is size/1.24).
 
 mod layout;
+pub use layout::MAX_DECADES;
 mod render;
 #[cfg(test)]
 mod tests;

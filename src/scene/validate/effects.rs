@@ -71,7 +71,7 @@ fn near_field(c: &Ctx, n: RawNearField, radius: f64) -> Result<NearField, SceneE
         .radius
         .unwrap_or(RawQuantity::Num(NearField::DEFAULT_RADIUS * radius));
     let r = c.checked(key, &q, Kind::Length, |x| c.positive(key, x))?;
-    if !(r > radius) {
+    if r <= radius {
         // Inside the body the squirmer field is not the fluid's: a near field of radius ≤ a
         // would never integrate a pass.
         return Err(c.value(
