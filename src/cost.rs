@@ -425,6 +425,20 @@ mod tests {
     }
 
     #[test]
+    fn straight_swimmers_in_a_periodic_box_have_a_finite_estimate() {
+        let s = scene(
+            &format!(
+                "{BOX}[measure.msd]\nduration = 200.0\nrealizations = 2\ntimes = {{ log = [1.0, 200.0, 10] }}\n"
+            )
+            .replace("law = \"fixed\", length = 40.0", "law = \"infinite\""),
+        );
+        assert!(matches!(s.run_law, crate::swimmer::RunLaw::Infinite));
+        let w = estimate_scene(&s);
+        assert!(w.units().is_finite() && w.folded_pieces > 0.0, "{w:?}");
+        check(&w, false, "t.toml").unwrap();
+    }
+
+    #[test]
     fn long_periodic_runs_are_refused_and_nan_is_never_accepted() {
         let s = scene(
             &format!("{BOX}[measure.drr]\nsamples = 1000000\n")

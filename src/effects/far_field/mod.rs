@@ -151,7 +151,14 @@ impl EffectSpec for FarFieldSpec {
             ),
         };
         w.pair_evaluations = at_ends + r * n * t * k;
-        w.folded_pieces = at_ends * extra_pieces(domain, shape.run_law.mean()) + split_extra;
+        // Straight swimmers end no run (at_ends = 0) and their mean run is infinite: 0, not
+        // 0 × ∞.
+        let ended = if at_ends > 0.0 {
+            at_ends * extra_pieces(domain, shape.run_law.mean())
+        } else {
+            0.0
+        };
+        w.folded_pieces = ended + split_extra;
         w
     }
 
