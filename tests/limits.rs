@@ -810,3 +810,89 @@ fn times_over_hundreds_of_decades_are_plotted_in_bounded_time() {
     assert!(svg.contains("beyond the axes (a log axis spans at most 40 decades) not drawn"));
     assert_clean(&tmp.path().join("o"), "wide");
 }
+
+/// `stir cost` gates every method's first budget before any work: a time step far too small
+/// for the time-stepping rung is refused at once, with no estimator row printed and no folder.
+#[test]
+fn cost_refuses_a_study_beyond_the_limits_before_any_work() {
+    let tmp = tempfile::tempdir().unwrap();
+    let quickstart = repo("scenarios/quickstart.toml");
+    let o = stir(
+        tmp.path(),
+        &[
+            "cost",
+            quickstart.to_str().unwrap(),
+            "--dt",
+            "1e-300",
+            "--out",
+            "c",
+        ],
+    );
+    assert_refused(
+        &o,
+        2,
+        &["time-step pair evaluations", "--force"],
+        "cost --dt 1e-300",
+    );
+    assert!(listing(tmp.path()).is_empty());
+}
+
+/// `stir cost` and `stir scan` stopped by SIGTERM once their folder is held: exit code 3, no
+/// lock and no staging folder left (scan keeps its journal of blocks for `--resume`).
+#[test]
+fn cost_and_scan_end_cleanly_on_sigterm() {
+    let tmp = tempfile::tempdir().unwrap();
+    let quickstart = repo("scenarios/quickstart.toml");
+    let cases: [(&str, Vec<&str>); 2] = [
+        (
+            "cost",
+            vec![
+                "cost",
+                quickstart.to_str().unwrap(),
+                "--seconds",
+                "60",
+                "--out",
+                "c",
+            ],
+        ),
+        (
+            "scan",
+            vec![
+                "scan",
+                "--box",
+                "300",
+                "--samples",
+                "1e8",
+                "--force",
+                "--out",
+                "s",
+            ],
+        ),
+    ];
+    for (what, args) in cases {
+        let dir = tmp.path().join(if what == "cost" { "c" } else { "s" });
+        let mut child = Command::new(env!("CARGO_BIN_EXE_stir"))
+            .args(&args)
+            .args(["--quiet"])
+            .current_dir(tmp.path())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap();
+        let pid = child.id();
+        assert!(
+            wait_for_lock(&dir.join(".stir.lock"), pid, Duration::from_secs(20)),
+            "{what}: never held its folder"
+        );
+        // The handler is installed once the folder is held; give the work a moment to start.
+        std::thread::sleep(Duration::from_millis(300));
+        let _ = Command::new("kill")
+            .args(["-TERM", &pid.to_string()])
+            .status();
+        let o = child.wait_with_output().unwrap();
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(3), "{what}: {err}");
+        assert!(err.starts_with("error: interrupted"), "{what}: {err}");
+        assert_clean(&dir, what);
+    }
+}

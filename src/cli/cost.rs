@@ -56,6 +56,11 @@ pub struct CostArgs {
     force: bool,
 }
 
+/// The fast estimator's first budget (samples).
+const DRR_FIRST: u64 = 4096;
+/// The engine's and time stepping's first budget (realizations).
+const MSD_FIRST: u64 = 2;
+
 /// `stir cost`.
 pub fn cmd_cost(a: CostArgs) -> Result<()> {
     let label = a.scene.display().to_string();
@@ -98,11 +103,47 @@ pub fn cmd_cost(a: CostArgs) -> Result<()> {
         }
         None => 0.1 * scene.swimmer.radius / scene.swimmer.speed,
     };
+    let ctx = Ctx {
+        label: &label,
+        force: a.force,
+        quiet: a.quiet,
+        seconds: a.seconds,
+    };
+    let methods: Vec<(&str, MsdMethod)> = {
+        let mut m = vec![("events", MsdMethod::Events)];
+        if scene.domain.boundary() == Boundary::Periodic {
+            m.push(("timestep", MsdMethod::Timestep { dt }));
+        }
+        m
+    };
+    // The fast estimator: the far-field model of the event engine without other effects.
+    let fx = scene.effects;
+    let drr_base = if fx.far_field.is_some() && fx.near_field.is_none() && fx.thermal.is_none() {
+        drr_config(&scene, 1).ok()
+    } else {
+        None
+    };
+    // Every method's first budget (and the time step's check at dt/2) is gated before any
+    // work: a study that would be refused half-way is refused at once.
+    if let Some(base) = &drr_base {
+        let mut cfg = base.clone();
+        cfg.stop = DrrStop::Samples(DRR_FIRST);
+        cost::check(&cost::estimate_drr(&cfg), ctx.force, ctx.label)?;
+    }
+    for (_, method) in &methods {
+        ctx.gate(&scene, *method, MSD_FIRST)?;
+    }
+    if methods.len() > 1 {
+        ctx.gate(&scene, MsdMethod::Timestep { dt: 0.5 * dt }, 4)?;
+    }
     let out_dir = a
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(format!("{}-cost", scene.name)));
     let mut out = OutputSet::open_with(&out_dir, a.overwrite)?;
+    // SIGINT/SIGTERM end the study with exit code 3 and nothing written (the output set is
+    // dropped: its staging folder and lock go), as an interrupted estimate.
+    super::run::catch_signals();
     let stdout = std::io::stdout();
     let mut rows: Vec<CostRow> = Vec::new();
     let say = |r: &CostRow| -> std::io::Result<()> {
@@ -116,17 +157,9 @@ pub fn cmd_cost(a: CostArgs) -> Result<()> {
             sig(r.wall_s, 3)
         )
     };
-    let ctx = Ctx {
-        label: &label,
-        force: a.force,
-        quiet: a.quiet,
-        seconds: a.seconds,
-    };
-    // The fast estimator: the far-field model of the event engine without other effects.
-    let fx = scene.effects;
-    if fx.far_field.is_some() && fx.near_field.is_none() && fx.thermal.is_none() {
-        if let Ok(base) = drr_config(&scene, 1) {
-            ctx.ladder(4096, |n| {
+    if let Some(base) = drr_base {
+        {
+            ctx.ladder(DRR_FIRST, |n| {
                 let mut cfg = base.clone();
                 cfg.stop = DrrStop::Samples(n);
                 let w = cost::estimate_drr(&cfg);
@@ -146,16 +179,9 @@ pub fn cmd_cost(a: CostArgs) -> Result<()> {
             })?;
         }
     }
-    let methods: Vec<(&str, MsdMethod)> = {
-        let mut m = vec![("events", MsdMethod::Events)];
-        if scene.domain.boundary() == Boundary::Periodic {
-            m.push(("timestep", MsdMethod::Timestep { dt }));
-        }
-        m
-    };
     let mut at4: Option<MsdResult> = None;
     for (name, method) in methods {
-        ctx.ladder(2, |r| {
+        ctx.ladder(MSD_FIRST, |r| {
             let res = ctx.msd(&scene, method, r)?;
             let Some(f) = res.fit else {
                 anyhow::bail!(
@@ -207,6 +233,7 @@ pub fn cmd_cost(a: CostArgs) -> Result<()> {
     // The step's own bias: the same four realizations at dt and dt/2 (paired).
     if let Some(coarse) = &at4 {
         let fine = ctx.msd(&scene, MsdMethod::Timestep { dt: 0.5 * dt }, 4)?;
+        interrupted()?;
         if let Some(d) = paired_difference(coarse, &fine) {
             let d_ref = fine.fit.map_or(f64::NAN, |f| f.d);
             notes.push(format!(
@@ -230,6 +257,18 @@ pub fn cmd_cost(a: CostArgs) -> Result<()> {
     let toml = scene::to_toml(&scene, env!("CARGO_PKG_VERSION"));
     out.commit(&manifest(&scene.name, scene.settings.seed, &toml))?;
     writeln!(stdout.lock(), "outputs in {}", out_dir.display())?;
+    Ok(())
+}
+
+/// The study's error once SIGINT or SIGTERM has come (a run it was in stopped early, so its
+/// row would be wrong).
+fn interrupted() -> Result<()> {
+    if stir::interrupt::requested() {
+        return Err(super::run::Interrupted(
+            "stir cost: nothing written (a study has no journal; run it again)".into(),
+        )
+        .into());
+    }
     Ok(())
 }
 
@@ -258,6 +297,7 @@ impl Ctx<'_> {
         let (mut b, mut used, mut runs) = (b0, 0.0, 0);
         loop {
             let wall = f(b)?;
+            interrupted()?;
             used += wall;
             runs += 1;
             let fits = used + 2.0 * wall <= self.seconds;
@@ -268,8 +308,8 @@ impl Ctx<'_> {
         }
     }
 
-    /// `scene`'s `[measure.msd]` with `method` and `r` realizations, gated by its cost.
-    fn msd(&self, scene: &Scene, method: MsdMethod, r: u64) -> Result<MsdResult> {
+    /// `scene`'s `[measure.msd]` alone, with `method` and `r` realizations.
+    fn msd_scene(scene: &Scene, method: MsdMethod, r: u64) -> Scene {
         let mut s = scene.clone();
         if let Some(m) = s.measures.msd.as_mut() {
             m.method = method;
@@ -278,7 +318,23 @@ impl Ctx<'_> {
         s.measures.drr = None;
         s.measures.scan = None;
         s.measures.split = None;
-        cost::check(&cost::estimate_msd(&s), self.force, self.label)?;
+        s
+    }
+
+    /// Refuse (unless forced) when `method` with `r` realizations is beyond the limits.
+    fn gate(&self, scene: &Scene, method: MsdMethod, r: u64) -> Result<()> {
+        let s = Self::msd_scene(scene, method, r);
+        Ok(cost::check(
+            &cost::estimate_msd(&s),
+            self.force,
+            self.label,
+        )?)
+    }
+
+    /// `scene`'s `[measure.msd]` with `method` and `r` realizations, gated by its cost.
+    fn msd(&self, scene: &Scene, method: MsdMethod, r: u64) -> Result<MsdResult> {
+        self.gate(scene, method, r)?;
+        let s = Self::msd_scene(scene, method, r);
         Ok(run_msd(
             &s,
             s.settings.seed,
