@@ -871,7 +871,7 @@ fn cost_and_scan_end_cleanly_on_sigterm() {
     ];
     for (what, args) in cases {
         let dir = tmp.path().join(if what == "cost" { "c" } else { "s" });
-        let mut child = Command::new(env!("CARGO_BIN_EXE_stir"))
+        let child = Command::new(env!("CARGO_BIN_EXE_stir"))
             .args(&args)
             .args(["--quiet"])
             .current_dir(tmp.path())
