@@ -56,6 +56,14 @@ pub const MAX_WORK_UNITS: f64 = 1e11;
 /// Most memory a command may need without `--force` (bytes): a third of the reference
 /// machine's 24 GiB.
 pub const MAX_MEMORY_BYTES: f64 = 8.0 * (1u64 << 30) as f64;
+/// Most journal a command may write without `--force` (bytes).
+pub const MAX_JOURNAL_BYTES: f64 = 2.0 * (1u64 << 30) as f64;
+/// Journal bytes of one realization's record besides its output times (frame, counters,
+/// index; measured on `tests/golden/scenes/straight_antipodal.toml`: about 690).
+pub const JOURNAL_RECORD_BYTES: f64 = 700.0;
+/// Journal bytes of one output time of one MSD series in a record (measured: about 87 with
+/// the sums written as exact decimal `f64`).
+pub const JOURNAL_TIME_BYTES: f64 = 90.0;
 
 /// Most distinct bins one pdf histogram can hold (2 significant digits over `[0, 2⁶²]`
 /// units: `hdrhistogram` allocates 7296 counters; see `measure::pdf`).
@@ -108,6 +116,20 @@ pub enum CostError {
         /// The estimate (boxed: it is large, and errors travel by value).
         estimate: Box<WorkEstimate>,
     },
+    /// More journal than [`MAX_JOURNAL_BYTES`].
+    #[error(
+        "{file}: estimated journal {} GiB (one record per realization: {}) exceeds the limit \
+         {} GiB; run with --force to start it anyway, or use fewer realizations or output times",
+        sig(estimate.journal_bytes / (1u64 << 30) as f64, 2),
+        estimate.describe(),
+        sig(MAX_JOURNAL_BYTES / (1u64 << 30) as f64, 2)
+    )]
+    TooMuchJournal {
+        /// The scene file, or `command line`.
+        file: String,
+        /// The estimate (boxed: it is large, and errors travel by value).
+        estimate: Box<WorkEstimate>,
+    },
 }
 
 impl crate::error::Classify for CostError {
@@ -132,6 +154,12 @@ pub fn check(estimate: &WorkEstimate, force: bool, file: &str) -> Result<(), Cos
     }
     if !within(estimate.memory_bytes, MAX_MEMORY_BYTES) {
         return Err(CostError::TooMuchMemory {
+            file: file.to_string(),
+            estimate: Box::new(*estimate),
+        });
+    }
+    if !within(estimate.journal_bytes, MAX_JOURNAL_BYTES) {
+        return Err(CostError::TooMuchJournal {
             file: file.to_string(),
             estimate: Box::new(*estimate),
         });
@@ -366,6 +394,9 @@ pub fn estimate_msd_with(scene: &Scene, registry: &EffectRegistry) -> WorkEstima
     };
     w.memory_bytes =
         r * k * (4.0 + channels) * 8.0 + pdf_sums + workers.min(r) * (per_box + pdf_dense);
+    // The histograms' sums go into the records too, as text about twice their bytes.
+    w.journal_bytes =
+        r * (JOURNAL_RECORD_BYTES + JOURNAL_TIME_BYTES * k * channels.max(1.0)) + 2.0 * pdf_sums;
     w
 }
 
@@ -455,6 +486,38 @@ mod tests {
             ..Default::default()
         };
         assert!(check(&nan, false, "t.toml").is_err());
+    }
+
+    #[test]
+    fn journal_bytes_follow_the_records_of_the_realizations() {
+        // The constants against a real journal: straight_antipodal (2 realizations, 20
+        // tracers) wrote 2775 bytes with 8 output times and 15254 with 80.
+        let bytes = |k: f64| 2.0 * (JOURNAL_RECORD_BYTES + JOURNAL_TIME_BYTES * k);
+        for (k, measured) in [(8.0, 2775.0), (80.0, 15254.0)] {
+            let e = bytes(k);
+            assert!(
+                (e - measured).abs() < 0.2 * measured,
+                "{k} times: {e} vs {measured}"
+            );
+        }
+        let s = scene(&format!(
+            "{BOX}[measure.msd]\nduration = 1.0\nrealizations = 1000\ntimes = {{ log = [1e-3, 1.0, 10] }}\n"
+        ));
+        let w = estimate_msd(&s);
+        assert_eq!(
+            w.journal_bytes,
+            1000.0 * (JOURNAL_RECORD_BYTES + JOURNAL_TIME_BYTES * 10.0)
+        );
+        check(&w, false, "t.toml").unwrap();
+        let big = WorkEstimate {
+            journal_bytes: 2.0 * MAX_JOURNAL_BYTES,
+            ..Default::default()
+        };
+        assert!(matches!(
+            check(&big, false, "t.toml"),
+            Err(CostError::TooMuchJournal { .. })
+        ));
+        check(&big, true, "t.toml").unwrap();
     }
 
     #[test]

@@ -89,6 +89,8 @@ pub struct WorkEstimate {
     pub effect_units: f64,
     /// Most memory held at once (bytes).
     pub memory_bytes: f64,
+    /// Bytes of the journal written in the output folder (one record per realization).
+    pub journal_bytes: f64,
 }
 
 impl WorkEstimate {
@@ -131,6 +133,7 @@ impl WorkEstimate {
             near_pairs: self.near_pairs + o.near_pairs,
             effect_units: self.effect_units + o.effect_units,
             memory_bytes: self.memory_bytes.max(o.memory_bytes),
+            journal_bytes: self.journal_bytes + o.journal_bytes,
         }
     }
 

@@ -282,12 +282,28 @@ fn raw_scene_from_code_and_key_renaming() {
 fn load_reads_a_file_and_names_it() {
     let dir = tempfile::tempdir().unwrap();
     let path = dir.path().join("s.toml");
-    std::fs::write(&path, with(&format!("{RUN}[suspension]\ndensity = 1\n"))).unwrap();
-    assert_eq!(load(&path).unwrap().suspension.density, 1.0);
+    std::fs::write(&path, with(&format!("{RUN}[suspension]\ndensity = 0.01\n"))).unwrap();
+    assert_eq!(load(&path).unwrap().suspension.density, 0.01);
     let missing = dir.path().join("nope.toml");
-    let msg = load(&missing).unwrap_err().to_string();
+    let e = load(&missing).unwrap_err();
+    let msg = e.to_string();
     assert!(msg.starts_with(&missing.display().to_string()), "{msg}");
-    assert!(msg.contains("os error"), "{msg}");
+    // The operating system's words are the cause, said once (the CLI prints the chain).
+    let cause = std::error::Error::source(&e)
+        .expect("the os error")
+        .to_string();
+    assert!(
+        cause.contains("os error") && !msg.contains("os error"),
+        "{msg}: {cause}"
+    );
+    let o = std::process::Command::new(env!("CARGO_BIN_EXE_stir"))
+        .arg("run")
+        .arg(&missing)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.matches("os error").count(), 1, "{err}");
 }
 
 fn assert_round_trip(s: &Scene) {
@@ -372,7 +388,12 @@ proptest! {
         let boxed = bc != 0;
         let suspension = match susp {
             0 if boxed => format!("swimmers = {}", (amount * 1e4) as u64),
-            0 | 1 => format!("density = {:?}", amount / side.powi(3) * 1e3),
+            // At most 100 swimmers in the box, and dilute (Φ < 0.1, as the validator asks).
+            0 | 1 => format!(
+                "density = {:?}",
+                (amount / side.powi(3) * 1e3)
+                    .min(0.09 / (4.0 * std::f64::consts::PI / 3.0 * radius.powi(3)))
+            ),
             _ => format!("volume_fraction = {amount:?}"),
         };
         let msd = if boxed {

@@ -267,7 +267,8 @@ fn inexact_conversions_agree_to_rounding() {
 
 #[test]
 fn presets_fill_every_key_and_explicit_keys_override_them() {
-    let base = "version = 1\nname = \"p\"\n[suspension]\ndensity = \"1e9 /ml\"\n";
+    // 1e7/ml: dilute for every preset (Φ = 0.005 for the largest, C. reinhardtii).
+    let base = "version = 1\nname = \"p\"\n[suspension]\ndensity = \"1e7 /ml\"\n";
     for p in presets::PRESETS {
         let s = scene::parse_str(
             &format!("{base}[swimmer]\npreset = \"{}\"\n", p.name),
@@ -287,8 +288,8 @@ fn presets_fill_every_key_and_explicit_keys_override_them() {
         let lambda = parse_as(p.run_length, Kind::Length).unwrap() / u.radius_um;
         assert_eq!(s.run_law.mean(), lambda, "{}", p.name);
         assert!(matches!(s.run_law, RunLaw::Exponential(_)));
-        // n = 1e9/ml in swimmer units: 1e-3 µm⁻³ × a³.
-        let n = 1e-3 * u.radius_um.powi(3);
+        // n = 1e7/ml in swimmer units: 1e-5 µm⁻³ × a³.
+        let n = 1e-5 * u.radius_um.powi(3);
         assert!((s.suspension.density - n).abs() <= 1e-15 * n);
     }
     let e = scene::parse_str(

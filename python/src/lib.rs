@@ -67,12 +67,24 @@ const POLL: Duration = Duration::from_millis(100);
 /// same version).
 const STIR_VERSION: &str = env!("CARGO_PKG_VERSION");
 
-fn scene_err(e: stir::scene::SceneError) -> PyErr {
-    SceneError::new_err(e.to_string())
+/// The message of `e` with its causes, as the CLI prints them (`a: b: c`).
+fn chain(e: &(dyn std::error::Error + 'static)) -> String {
+    let mut text = e.to_string();
+    let mut cause = e.source();
+    while let Some(c) = cause {
+        text.push_str(": ");
+        text.push_str(&c.to_string());
+        cause = c.source();
+    }
+    text
 }
 
-fn stir_err(e: impl std::fmt::Display) -> PyErr {
-    StirError::new_err(e.to_string())
+fn scene_err(e: stir::scene::SceneError) -> PyErr {
+    SceneError::new_err(chain(&e))
+}
+
+fn stir_err(e: impl std::error::Error + 'static) -> PyErr {
+    StirError::new_err(chain(&e))
 }
 
 /// A cost refusal as `TooMuchWork`.

@@ -10,7 +10,8 @@ use std::fmt;
 #[derive(Debug, thiserror::Error)]
 pub enum SceneError {
     /// The file could not be read.
-    #[error("{file}: cannot read the scene file: {os_error}")]
+    // The cause is the error's source, which error reports print after it: not repeated here.
+    #[error("{file}: cannot read the scene file")]
     Io {
         /// File label.
         file: String,
