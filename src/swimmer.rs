@@ -122,7 +122,9 @@ impl TumbleLaw {
     pub fn label(&self) -> String {
         match *self {
             TumbleLaw::Uniform => "uniform".into(),
-            TumbleLaw::FixedAngle(t) => format!("angle:{}", t.to_degrees()),
+            // Stored in radians: back in degrees to 12 digits, so 60° reads `angle:60`
+            // rather than `angle:59.99999999999999`.
+            TumbleLaw::FixedAngle(t) => format!("angle:{}", crate::numfmt::sig(t.to_degrees(), 12)),
             TumbleLaw::MeanCosine(g) => format!("cos:{g}"),
         }
     }

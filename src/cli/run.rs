@@ -217,6 +217,8 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
                  continue with `{resume}`",
                 out_dir.display(),
             )));
+            // No measure starts after an interruption; the partial set is committed.
+            break;
         }
     }
     if scene.measures.msd.is_none() {

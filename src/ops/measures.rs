@@ -10,7 +10,7 @@ use std::path::Path;
 
 use super::{
     block_header, run_blocks_journaled, run_journaled, run_scan_journaled, run_split_journaled,
-    scan_header, split_header, JournalOptions, OpsError, Shard, DRR_JOURNAL_FILE,
+    scan_header, split_header, JournalOptions, Journaled, OpsError, Shard, DRR_JOURNAL_FILE,
     SCAN_JOURNAL_FILE, SPLIT_JOURNAL_FILE,
 };
 use crate::cost;
@@ -77,6 +77,17 @@ pub trait Measure {
     ) -> Result<Vec<String>, OutputError>;
 }
 
+/// The outcome of a journaled estimate, whose result the measure keeps in `into`.
+fn keep<R>(run: Journaled<R>, into: &mut Option<R>) -> Outcome {
+    *into = Some(run.result);
+    Outcome {
+        interrupted: run.interrupted,
+        resumed: run.resumed,
+        dropped: run.dropped,
+        kept: None,
+    }
+}
+
 /// The note of a shard's estimate.
 fn shard_note(shard: Option<Shard>, what: &str) -> Vec<String> {
     shard
@@ -113,13 +124,7 @@ impl Measure for DrrMeasure {
         progress: &dyn Progress,
     ) -> Result<Outcome, OpsError> {
         let run = run_blocks_journaled(scene, &self.cfg, (dir, DRR_JOURNAL_FILE), opts, progress)?;
-        self.result = Some(run.result);
-        Ok(Outcome {
-            interrupted: run.interrupted,
-            resumed: run.resumed,
-            dropped: run.dropped,
-            kept: None,
-        })
+        Ok(keep(run, &mut self.result))
     }
     fn stage(
         &self,
@@ -170,13 +175,7 @@ impl Measure for ScanMeasure {
     ) -> Result<Outcome, OpsError> {
         let point = (&self.base, &self.sweep);
         let run = run_scan_journaled(scene, point, (dir, SCAN_JOURNAL_FILE), opts, progress)?;
-        self.results = Some(run.result);
-        Ok(Outcome {
-            interrupted: run.interrupted,
-            resumed: run.resumed,
-            dropped: run.dropped,
-            kept: None,
-        })
+        Ok(keep(run, &mut self.results))
     }
     fn stage(
         &self,
@@ -232,13 +231,7 @@ impl Measure for SplitMeasure {
     ) -> Result<Outcome, OpsError> {
         let file = (dir, SPLIT_JOURNAL_FILE);
         let run = run_split_journaled(scene, &self.configs, file, opts, progress)?;
-        self.results = Some(run.result);
-        Ok(Outcome {
-            interrupted: run.interrupted,
-            resumed: run.resumed,
-            dropped: run.dropped,
-            kept: None,
-        })
+        Ok(keep(run, &mut self.results))
     }
     fn stage(
         &self,
