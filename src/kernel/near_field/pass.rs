@@ -152,7 +152,12 @@ pub fn summary(sq: &Squirmer, passes: &[PassRow], drift: Option<&DriftRow>) -> S
     let _ = writeln!(
         out,
         "squirmer a = {} V = {} beta = {} (B1 = {}, B2 = {})",
-        sq.radius, sq.speed, beta, sq.b1, sq.b2
+        // `+ 0.0` prints β = 0's B2 = −0 as 0.
+        sq.radius,
+        sq.speed,
+        beta + 0.0,
+        sq.b1,
+        sq.b2 + 0.0
     );
     match super::stagnation_point(sq) {
         Some(z) => {
@@ -189,4 +194,23 @@ pub fn summary(sq: &Squirmer, passes: &[PassRow], drift: Option<&DriftRow>) -> S
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::swimmer::SwimmerParams;
+
+    #[test]
+    fn the_summary_of_beta_zero_prints_no_negative_zero() {
+        for beta in [0.0, -0.0] {
+            let sq = Squirmer::new(&SwimmerParams {
+                radius: 1.0,
+                speed: 1.0,
+                beta,
+            });
+            let s = summary(&sq, &[], None);
+            assert!(s.starts_with("squirmer a = 1 V = 1 beta = 0 (B1 = 1.5, B2 = 0)"), "{s}");
+        }
+    }
 }
