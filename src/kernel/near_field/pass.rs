@@ -210,7 +210,10 @@ mod tests {
                 beta,
             });
             let s = summary(&sq, &[], None);
-            assert!(s.starts_with("squirmer a = 1 V = 1 beta = 0 (B1 = 1.5, B2 = 0)"), "{s}");
+            assert!(
+                s.starts_with("squirmer a = 1 V = 1 beta = 0 (B1 = 1.5, B2 = 0)"),
+                "{s}"
+            );
         }
     }
 }
