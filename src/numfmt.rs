@@ -86,6 +86,20 @@ pub fn duration(seconds: f64) -> String {
     }
 }
 
+/// A number as TOML would write it: `nan`, `inf`, `-inf`; integers without a fraction
+/// (`-5`, `2`); magnitudes from 1e6 up or below 1e-4 in exponent form (`1e-7`, `2.5e6`).
+pub fn short(x: f64) -> String {
+    if x.is_nan() {
+        "nan".into()
+    } else if x.is_infinite() {
+        if x > 0.0 { "inf" } else { "-inf" }.into()
+    } else if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1591,19 +1591,6 @@ fn msd_dict<'py>(py: Python<'py>, r: &stir::engine::MsdResult) -> PyResult<Bound
 // ---------------------------------------------------------------------------------------------
 // Straight passes (`stir pass`).
 
-/// A `stir.straight_pass()` keyword out of its range: the rule of the CLI's `stir pass`
-/// (`src/cli/pass.rs`), under the keyword's name.
-fn pass_check(ok: bool, label: &str, key: &str, x: f64, rule: &str) -> PyResult<()> {
-    if ok {
-        Ok(())
-    } else {
-        Err(SceneError::new_err(format!(
-            "{label}: {key} = {}: {rule}",
-            stir::scene::error::fmt_num(x)
-        )))
-    }
-}
-
 /// A list of plain numbers (or one).
 fn num_list(kw: &Kw<'_>, key: &str) -> PyResult<Vec<f64>> {
     let Some(v) = kw.take(key)? else {
@@ -1638,9 +1625,8 @@ fn straight_pass<'py>(
     kw: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
     use stir::kernel::near_field::{
-        drift_integrals, straight_pass, DriftRow, PassRow, DEFAULT_TOLERANCE, TOL_MAX, TOL_MIN,
+        drift_integrals, straight_pass, DriftRow, PassParams, PassRow, DEFAULT_TOLERANCE,
     };
-    use stir::scene::error::fmt_num;
     let label = "stir.straight_pass()";
     let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
     let beta = kw.num("beta")?.unwrap_or(2.0);
@@ -1652,56 +1638,20 @@ fn straight_pass<'py>(
     let drift = kw.flag("drift")?;
     let rho_max = kw.num("rho_max")?;
     kw.finish()?;
-    // The checks of `stir pass` (src/cli/pass.rs), in its order.
-    pass_check(
-        beta.is_finite() && beta.abs() <= 1e6,
-        label,
-        "beta",
+    // The checks of `stir pass`, from the library, under the keywords' names.
+    let params = PassParams {
         beta,
-        "must be a finite number with |beta| ≤ 1e6",
-    )?;
-    for (key, x) in [("radius", radius), ("speed", speed), ("length", length)] {
-        pass_check(
-            x.is_finite() && x > 0.0,
-            label,
-            key,
-            x,
-            "must be a finite number > 0",
-        )?;
-    }
-    for &r in &rhos {
-        pass_check(
-            r.is_finite() && r >= 0.0,
-            label,
-            "rho",
-            r,
-            "must be a finite number ≥ 0",
-        )?;
-    }
-    pass_check(
-        tol.is_finite() && (TOL_MIN..=TOL_MAX).contains(&tol),
-        label,
-        "tolerance",
-        tol,
-        &format!(
-            "must be a relative tolerance in [{}, {}]",
-            fmt_num(TOL_MIN),
-            fmt_num(TOL_MAX)
-        ),
-    )?;
-    let rho_max = rho_max.unwrap_or(30.0 * radius);
-    pass_check(
-        rho_max.is_finite() && rho_max > 0.0,
-        label,
-        "rho_max",
+        radius,
+        speed,
+        length,
+        rho: rhos.clone(),
+        tolerance: tol,
         rho_max,
-        "must be a finite number > 0",
-    )?;
-    if rhos.is_empty() && !drift {
-        return Err(SceneError::new_err(format!(
-            "{label}: rho = (none): give impact parameters (rho=[0.5, 1, 2]) or drift=True"
-        )));
-    }
+        drift,
+    };
+    let rho_max = params
+        .validate()
+        .map_err(|e| SceneError::new_err(format!("{label}: {e}")))?;
     let sq = stir::kernel::squirmer::Squirmer::new(&stir::swimmer::SwimmerParams {
         radius,
         speed,

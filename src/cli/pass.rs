@@ -8,10 +8,9 @@ use anyhow::Result;
 use clap::Args;
 
 use stir::kernel::near_field::{
-    drift_integrals, straight_pass, summary, DriftRow, PassRow, DEFAULT_TOLERANCE, TOL_MAX, TOL_MIN,
+    drift_integrals, straight_pass, summary, DriftRow, PassParams, PassRow, DEFAULT_TOLERANCE,
 };
 use stir::kernel::squirmer::Squirmer;
-use stir::scene::error::fmt_num;
 use stir::swimmer::SwimmerParams;
 
 /// `stir pass`.
@@ -47,11 +46,12 @@ pub struct PassArgs {
     csv: bool,
 }
 
-/// A `stir pass` flag out of its range.
+/// A `stir pass` flag out of its range: the library's check ([`PassParams::validate`]) under
+/// the flag's name.
 #[derive(Debug, thiserror::Error)]
 #[error("command line: {flag} = {value}: {rule}")]
 pub struct PassError {
-    flag: &'static str,
+    flag: String,
     value: String,
     rule: String,
 }
@@ -62,73 +62,26 @@ impl stir::Classify for PassError {
     }
 }
 
-fn check(ok: bool, flag: &'static str, x: f64, rule: impl Into<String>) -> Result<(), PassError> {
-    if ok {
-        Ok(())
-    } else {
-        Err(PassError {
-            flag,
-            value: fmt_num(x),
-            rule: rule.into(),
-        })
-    }
-}
-
 impl PassArgs {
+    fn params(&self) -> PassParams {
+        PassParams {
+            beta: self.beta,
+            radius: self.radius,
+            speed: self.speed,
+            length: self.length,
+            rho: self.rho.clone(),
+            tolerance: self.tolerance,
+            rho_max: self.rho_max,
+            drift: self.drift,
+        }
+    }
+
     fn validate(&self) -> Result<f64, PassError> {
-        let b = self.beta;
-        check(
-            b.is_finite() && b.abs() <= 1e6,
-            "--beta",
-            b,
-            "must be a finite number with |beta| ≤ 1e6",
-        )?;
-        for (flag, x) in [
-            ("--radius", self.radius),
-            ("--speed", self.speed),
-            ("--length", self.length),
-        ] {
-            check(
-                x.is_finite() && x > 0.0,
-                flag,
-                x,
-                "must be a finite number > 0",
-            )?;
-        }
-        for &r in &self.rho {
-            check(
-                r.is_finite() && r >= 0.0,
-                "--rho",
-                r,
-                "must be a finite number ≥ 0",
-            )?;
-        }
-        let t = self.tolerance;
-        check(
-            t.is_finite() && (TOL_MIN..=TOL_MAX).contains(&t),
-            "--tolerance",
-            t,
-            format!(
-                "must be a relative tolerance in [{}, {}]",
-                fmt_num(TOL_MIN),
-                fmt_num(TOL_MAX)
-            ),
-        )?;
-        let rho_max = self.rho_max.unwrap_or(30.0 * self.radius);
-        check(
-            rho_max.is_finite() && rho_max > 0.0,
-            "--rho-max",
-            rho_max,
-            "must be a finite number > 0",
-        )?;
-        if self.rho.is_empty() && !self.drift {
-            return Err(PassError {
-                flag: "--rho",
-                value: "(none)".into(),
-                rule: "give impact parameters (--rho 0.5,1,2) or --drift".into(),
-            });
-        }
-        Ok(rho_max)
+        self.params().validate().map_err(|e| PassError {
+            flag: format!("--{}", e.name.replace('_', "-")),
+            value: e.value,
+            rule: e.rule,
+        })
     }
 }
 

@@ -159,19 +159,8 @@ impl SceneError {
     }
 }
 
-/// A number as TOML would write it: `nan`, `inf`, `-inf`; integers without a fraction
-/// (`-5`, `2`); magnitudes from 1e6 up or below 1e-4 in exponent form (`1e-7`, `2.5e6`).
-pub fn fmt_num(x: f64) -> String {
-    if x.is_nan() {
-        "nan".into()
-    } else if x.is_infinite() {
-        if x > 0.0 { "inf" } else { "-inf" }.into()
-    } else if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
-        format!("{x}")
-    } else {
-        format!("{x:e}")
-    }
-}
+/// A number as TOML would write it (see [`crate::numfmt::short`]).
+pub use crate::numfmt::short as fmt_num;
 
 /// Wrapper that displays an `f64` with [`fmt_num`].
 pub(crate) struct Num(pub f64);

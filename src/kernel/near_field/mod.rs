@@ -44,7 +44,7 @@ pub use flow::{
     closed_region_width, in_closed_region, lab_frame_velocity, stagnation_point, stream_function,
     swimmer_frame_velocity,
 };
-pub use pass::{straight_pass, summary, DriftRow, PassResult, PassRow};
+pub use pass::{straight_pass, summary, DriftRow, PassParamError, PassParams, PassResult, PassRow};
 pub use run::{moving_tracer_displacement, off_surface, NearRun, SURFACE_LIFT, TOL_MAX, TOL_MIN};
 
 /// The proposed default tolerance for [`moving_tracer_displacement`] and [`straight_pass`]:

@@ -144,6 +144,119 @@ impl DriftRow {
     }
 }
 
+/// What a straight-pass study is asked for (`stir pass`, Python's `stir.straight_pass`): the
+/// squirmer `(β, a, V)`, the path length, the impact parameters, the integrator tolerance and,
+/// for the drift integrals, their largest impact parameter.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PassParams {
+    /// `β`, `|β| ≤ 1e6`.
+    pub beta: f64,
+    /// Radius `a` (length), > 0.
+    pub radius: f64,
+    /// Speed `V` (length/time), > 0.
+    pub speed: f64,
+    /// Path length `S` (length), > 0.
+    pub length: f64,
+    /// Impact parameters `ρ` (length), each ≥ 0.
+    pub rho: Vec<f64>,
+    /// Relative tolerance of the integrator, in `[TOL_MIN, TOL_MAX]`.
+    pub tolerance: f64,
+    /// Largest impact parameter of the drift integrals (length); default `30 a`.
+    pub rho_max: Option<f64>,
+    /// Whether the drift integrals are asked for.
+    pub drift: bool,
+}
+
+/// A pass parameter out of its range. `name` is the parameter's (`beta`, `rho_max`, …): the
+/// command line shows it as its flag (`--rho-max`), Python as its keyword.
+#[derive(Debug, thiserror::Error)]
+#[error("{name} = {value}: {rule}")]
+pub struct PassParamError {
+    /// The parameter.
+    pub name: &'static str,
+    /// Its value, as text.
+    pub value: String,
+    /// The allowed range.
+    pub rule: String,
+}
+
+impl crate::error::Classify for PassParamError {
+    fn class(&self) -> crate::error::ErrorClass {
+        crate::error::ErrorClass::BadInput
+    }
+}
+
+impl PassParams {
+    /// Check every parameter, in order, and return the drift integrals' `ρ_max`.
+    pub fn validate(&self) -> Result<f64, PassParamError> {
+        let check = |ok: bool, name: &'static str, x: f64, rule: &str| {
+            if ok {
+                Ok(())
+            } else {
+                Err(PassParamError {
+                    name,
+                    value: crate::numfmt::short(x),
+                    rule: rule.to_string(),
+                })
+            }
+        };
+        let b = self.beta;
+        check(
+            b.is_finite() && b.abs() <= 1e6,
+            "beta",
+            b,
+            "must be a finite number with |beta| ≤ 1e6",
+        )?;
+        for (name, x) in [
+            ("radius", self.radius),
+            ("speed", self.speed),
+            ("length", self.length),
+        ] {
+            check(
+                x.is_finite() && x > 0.0,
+                name,
+                x,
+                "must be a finite number > 0",
+            )?;
+        }
+        for &r in &self.rho {
+            check(
+                r.is_finite() && r >= 0.0,
+                "rho",
+                r,
+                "must be a finite number ≥ 0",
+            )?;
+        }
+        let t = self.tolerance;
+        let tol_rule = format!(
+            "must be a relative tolerance in [{}, {}]",
+            crate::numfmt::short(super::TOL_MIN),
+            crate::numfmt::short(super::TOL_MAX)
+        );
+        check(
+            t.is_finite() && (super::TOL_MIN..=super::TOL_MAX).contains(&t),
+            "tolerance",
+            t,
+            &tol_rule,
+        )?;
+        let rho_max = self.rho_max.unwrap_or(30.0 * self.radius);
+        check(
+            rho_max.is_finite() && rho_max > 0.0,
+            "rho_max",
+            rho_max,
+            "must be a finite number > 0",
+        )?;
+        if self.rho.is_empty() && !self.drift {
+            return Err(PassParamError {
+                name: "rho",
+                value: "(none)".into(),
+                rule: "give impact parameters (rho) or ask for the drift integrals (drift)".into(),
+            });
+        }
+        Ok(rho_max)
+    }
+}
+
 /// Plain-text summary of `stir pass` output: the squirmer, one line per pass and, if given,
 /// the drift integrals with their errors.
 pub fn summary(sq: &Squirmer, passes: &[PassRow], drift: Option<&DriftRow>) -> String {
