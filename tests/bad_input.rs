@@ -127,31 +127,7 @@ fn bad_drr_flags_fail_with_the_flag_named() {
             &["--bc", "nowhere", "unbounded, periodic, antipodal"],
         ),
     ];
-    let mut fails = Vec::new();
-    for (args, expects) in cases {
-        let out = Command::new(env!("CARGO_BIN_EXE_stir"))
-            .arg("drr")
-            .args(*args)
-            .output()
-            .expect("the stir binary runs");
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        let mut fail = |what: &str| fails.push(format!("{args:?}: {what}\n  stderr: {stderr:?}"));
-        if out.status.code() != Some(2) {
-            fail(&format!("exit code {:?}, expected 2", out.status.code()));
-        }
-        if stderr.contains("panicked") || !stderr.starts_with("error: ") {
-            fail("no clean `error: ` line");
-        }
-        if !out.stdout.is_empty() {
-            fail("wrote to stdout");
-        }
-        for e in *expects {
-            if !stderr.contains(e) {
-                fail(&format!("missing expected fragment {e:?}"));
-            }
-        }
-    }
-    assert!(fails.is_empty(), "{}", fails.join("\n"));
+    assert_flag_refusals(&["drr"], cases);
 }
 
 /// Bad `stir split` capture flags: exit code 2 before any work, one `error: ` line naming the
@@ -169,10 +145,17 @@ fn bad_split_capture_flags_fail_with_the_flag_named() {
         ),
         (&["--shell-width", "1"], &["--shell-width", "1", "(0, 1)"]),
     ];
+    assert_flag_refusals(&["split", "--beta", "2", "--samples", "10"], cases);
+}
+
+/// Each case (`prefix` then its flags) exits with code 2 before any work: one clean
+/// `error: ` line holding every expected fragment, nothing on stdout. All failures are
+/// reported together.
+fn assert_flag_refusals(prefix: &[&str], cases: &[(&[&str], &[&str])]) {
     let mut fails = Vec::new();
     for (args, expects) in cases {
         let out = Command::new(env!("CARGO_BIN_EXE_stir"))
-            .args(["split", "--beta", "2", "--samples", "10"])
+            .args(prefix)
             .args(*args)
             .output()
             .expect("the stir binary runs");

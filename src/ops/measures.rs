@@ -46,8 +46,13 @@ pub trait Measure {
     fn journal_file(&self) -> &'static str;
     /// What its units of work are called (`blocks`, `realizations`) and how many it plans.
     fn units(&self) -> (&'static str, u64);
-    /// Its estimated work, for the shard `shard` when given.
-    fn cost(&self, scene: &Scene, shard: Option<Shard>) -> WorkEstimate;
+    /// Its estimated work beyond the scene's own estimate (`cost::estimate_scene` counts
+    /// `[measure.drr]`, `[measure.scan]` and `[measure.msd]`), for the shard `shard` when
+    /// given: nothing by default.
+    fn cost(&self, scene: &Scene, shard: Option<Shard>) -> WorkEstimate {
+        let _ = (scene, shard);
+        WorkEstimate::default()
+    }
     /// Whether its outputs are staged after an interruption (a partial set, marked so) or
     /// not (nothing but its journal is kept).
     fn stages_partial(&self) -> bool {
@@ -112,10 +117,6 @@ impl Measure for DrrMeasure {
     fn units(&self) -> (&'static str, u64) {
         ("blocks", cost::drr_blocks(&self.cfg))
     }
-    fn cost(&self, _: &Scene, _: Option<Shard>) -> WorkEstimate {
-        // Counted in the scene's estimate (`cost::estimate_scene`).
-        WorkEstimate::default()
-    }
     fn run(
         &mut self,
         scene: &Scene,
@@ -161,10 +162,6 @@ impl Measure for ScanMeasure {
     }
     fn units(&self) -> (&'static str, u64) {
         ("blocks", cost::sweep_blocks(&self.base, &self.sweep))
-    }
-    fn cost(&self, _: &Scene, _: Option<Shard>) -> WorkEstimate {
-        // Counted in the scene's estimate (`cost::estimate_scene`).
-        WorkEstimate::default()
     }
     fn run(
         &mut self,
@@ -274,10 +271,6 @@ impl Measure for MsdRunMeasure {
     }
     fn units(&self) -> (&'static str, u64) {
         ("realizations", self.realizations)
-    }
-    fn cost(&self, _: &Scene, _: Option<Shard>) -> WorkEstimate {
-        // Counted in the scene's estimate (`cost::estimate_scene`).
-        WorkEstimate::default()
     }
     fn stages_partial(&self) -> bool {
         true
