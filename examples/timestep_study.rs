@@ -9,7 +9,7 @@
 
 use stir::engine::{run_msd, MsdResult};
 use stir::scene::{parse_str, MsdMethod, Scene};
-use stir::timestep::compare::{paired_difference, paired_msd_difference};
+use stir::study::compare::{paired_difference, paired_msd_difference};
 
 fn with(scene: &Scene, method: MsdMethod, r: u64) -> MsdResult {
     let mut s = scene.clone();

@@ -36,6 +36,8 @@
 //! - [`cost`]: the work a command will do, estimated before it starts, and its limits.
 //! - [`ops`]: long runs: the journaled runs of every measure, `--resume`, shards and
 //!   `stir merge`.
+//! - [`study`]: the accuracy-versus-cost study of `stir cost` (every method at doubling
+//!   budgets, the speed ratios at equal error).
 
 pub mod cost;
 pub mod domain;
@@ -58,6 +60,7 @@ pub mod run;
 pub mod scene;
 pub mod simd;
 pub mod stats;
+pub mod study;
 pub mod swimmer;
 pub mod tails;
 pub mod timestep;
@@ -91,6 +94,7 @@ pub fn class_of(e: &(dyn std::error::Error + 'static)) -> Option<ErrorClass> {
         as_class::<engine::EngineError>,
         as_class::<ops::OpsError>,
         as_class::<ops::MergeError>,
+        as_class::<study::StudyError>,
     ];
     classes.iter().find_map(|f| f(e))
 }
@@ -204,6 +208,24 @@ mod tests {
             (Box::new(ops::MergeError::Nothing), BadInput),
             (Box::new(ops::MergeError::Journal(journal_io())), Runtime),
             (Box::new(ops::MergeError::Pool(pool())), Runtime),
+            (
+                Box::new(study::StudyError::TimeStep {
+                    dt: 0.0,
+                    duration: 1.0,
+                }),
+                BadInput,
+            ),
+            (Box::new(study::StudyError::NoFit("f".into())), Runtime),
+            (
+                Box::new(study::StudyError::Engine(engine::EngineError::Unbounded)),
+                BadInput,
+            ),
+            (
+                Box::new(study::StudyError::Interrupted(error::Interrupted(
+                    "i".into(),
+                ))),
+                Interrupted,
+            ),
         ]
     }
 

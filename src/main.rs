@@ -34,20 +34,40 @@ struct Cli {
 #[derive(Subcommand)]
 enum Cmd {
     /// Run every measure of a scene (default: the embedded quickstart scene).
+    ///
+    /// Writes every measure's outputs, summary.csv, scene.toml and the journals (for --resume,
+    /// --shard and `stir merge`) into --out, by default out/<scene name>.
     Run(RunArgs),
     /// Fast estimate of D_rr (single-run and long-time) for one configuration.
+    ///
+    /// Prints a summary (or one CSV row). With --out DIR, also writes drr.csv, scene.toml and a
+    /// journal of the estimator's blocks (for --resume, --shard and `stir merge`).
     Drr(DrrArgs),
     /// Sweep D/D_bulk against λ/L (boxes) or λ (open space); writes CSV and SVG.
+    ///
+    /// Writes scan.csv, scan.svg, scene.toml and a journal of the blocks (for --resume, --shard
+    /// and `stir merge`) into --out, by default out/scan.
     Scan(ScanArgs),
     /// Straight passes of a squirmer past a tracer, integrated with the tracer moving.
     Pass(PassArgs),
     /// The entrainment–reorientation split D_total = D_rr + D_entr + residual (open space).
+    ///
+    /// Prints a summary (or one CSV row). With --out DIR, also writes split.csv, scene.toml and a
+    /// journal of the blocks (for --resume, --shard and `stir merge`).
     Split(SplitArgs),
     /// Time-free prediction of the displacement distribution P(|Δx| > x) at times t
     /// (characteristic function by importance sampling, inverted).
+    ///
+    /// Prints a table (or CSV). With --out DIR, also writes prediction.csv, log_phi.csv,
+    /// scene.toml and a journal of the groups of blocks (for --resume, --shard and `stir
+    /// merge`).
     Pdf(PdfArgs),
     /// Error against wall time of every method the scene supports (fast estimator, event
     /// engine, time stepping); writes cost.csv and cost.svg.
+    ///
+    /// Every run uses 1 thread unless --threads says otherwise, so that wall times compare
+    /// methods, not thread counts. Writes cost.csv and cost.svg into --out, by default
+    /// out/<scene name>-cost.
     Cost(CostArgs),
     /// Merge the shards of one run (`stir run --shard I/N`) into the outputs of the whole run.
     Merge(MergeArgs),

@@ -4,7 +4,7 @@
 
 use stir::engine::{run_msd, run_realizations, MsdResult, RealizationSums, RunRange};
 use stir::scene::{self, Scene};
-use stir::timestep::compare::paired_difference;
+use stir::study::paired_difference;
 
 fn scene_text(times: &str, thermal: &str, far: bool) -> String {
     format!(

@@ -30,10 +30,8 @@ use stir::estimate::split::{
     estimate_splits_on, CaptureChoice, CaptureWeights, SplitConfig, SplitResult,
 };
 use stir::model::Model;
-use stir::scene::raw::{
-    BcName, RawChain, RawDrr, RawFarField, RawNearField, RawQuantity, RawRunLaw, RawScene,
-    RawSuspension, RawTumble, RunLawName, TumbleLawName,
-};
+use stir::scene::options::{front_name, parse_tumble, ModelOptions, DEFAULT_DENSITY};
+use stir::scene::raw::{BcName, RawChain, RawNearField, RawQuantity, RawScene, RunLawName};
 use stir::scene::{self, DrrStop, Scene};
 use stir::stats::Estimate;
 use stir::units::Kind;
@@ -363,238 +361,66 @@ impl<'py> Kw<'py> {
     }
 }
 
-/// The scene keys the keyword arguments write, so that errors name the keyword (as the
-/// binary's `src/cli/flags.rs` names the flag).
-const KEYS: &[(&str, &str)] = &[
-    ("swimmer.preset", "preset"),
-    ("swimmer.run.length", "lam"),
-    ("swimmer.run.law", "run_law"),
-    ("swimmer.run", "run_law"),
-    ("swimmer.radius", "radius"),
-    ("swimmer.speed", "speed"),
-    ("swimmer.beta", "beta"),
-    ("swimmer.tumble.angle_deg", "tumble (angle:DEG)"),
-    ("swimmer.tumble.mean_cosine", "tumble (cos:G)"),
-    ("swimmer.tumble.law", "tumble"),
-    ("domain.bc", "bc"),
-    ("domain.box", "box"),
-    ("suspension.swimmers", "swimmers"),
-    ("suspension.density", "density"),
-    ("suspension.volume_fraction", "volume_fraction"),
-    ("suspension", "density/volume_fraction/swimmers"),
-    ("effects.far_field.exclusion", "exclusion"),
-    ("effects.near_field.radius", "near_radius"),
-    ("effects.near_field.tolerance", "tolerance"),
-    ("measure.drr.samples", "samples"),
-    ("measure.drr.rel_error", "rel_error"),
-    ("measure.drr.max_samples", "max_samples"),
-    ("measure.drr", "samples/rel_error"),
-    ("measure.drr.chain", "chain"),
-    ("measure.scan.lambda_over_box", "values/x_from/x_to/points"),
-    ("measure.scan.lambda", "values/x_from/x_to/points"),
-    ("measure.scan.boxes", "box"),
-    ("measure.scan.bcs", "bc"),
-    ("run.seed", "seed"),
-    ("run.threads", "threads"),
-];
-
 /// Validate `raw` under `label` with keys renamed to the keywords that set them.
 fn validate(raw: RawScene, label: &str) -> PyResult<Scene> {
     scene::validate::validate(raw, label)
-        .map_err(|e| {
-            e.rename_key(|k| {
-                KEYS.iter()
-                    .find(|(key, _)| *key == k)
-                    .map(|(_, kw)| kw.to_string())
-            })
-        })
+        .map_err(|e| e.rename_key(|k| front_name(k, false).map(str::to_string)))
         .map_err(scene_err)
 }
 
-/// The model keywords shared by `drr`, `split` and `pdf` (those of the binary's `ModelArgs`).
-struct ModelKw {
-    preset: Option<String>,
-    beta: Option<f64>,
-    radius: Option<RawQuantity>,
-    speed: Option<RawQuantity>,
-    run_law: Option<RunLawName>,
-    tumble: Option<RawTumble>,
-    density: Option<RawQuantity>,
-    volume_fraction: Option<RawQuantity>,
-    swimmers: Option<i64>,
-    exclusion: Option<RawQuantity>,
-    samples: Option<i64>,
-    rel_error: Option<f64>,
-    max_samples: Option<i64>,
-    chain: RawChain,
-    seed: Option<i64>,
-    threads: Option<i64>,
-}
-
-impl ModelKw {
-    fn take(kw: &Kw<'_>) -> PyResult<ModelKw> {
-        let run_law = match kw.string("run_law")?.as_deref() {
-            None => None,
-            Some("fixed") => Some(RunLawName::Fixed),
-            Some("exponential") => Some(RunLawName::Exponential),
-            Some("infinite") => Some(RunLawName::Infinite),
-            Some(other) => {
-                return Err(SceneError::new_err(format!(
+/// The model keywords shared by `drr`, `split`, `pdf` and `scan` (the binary's `ModelArgs`),
+/// as the library's [`ModelOptions`].
+fn model_options(kw: &Kw<'_>) -> PyResult<ModelOptions> {
+    let run_law = match kw.string("run_law")?.as_deref() {
+        None => None,
+        Some("fixed") => Some(RunLawName::Fixed),
+        Some("exponential") => Some(RunLawName::Exponential),
+        Some("infinite") => Some(RunLawName::Infinite),
+        Some(other) => {
+            return Err(SceneError::new_err(format!(
                 "{}: run_law = {other:?}: must be one of \"fixed\", \"exponential\", \"infinite\"",
                 kw.label
             )))
-            }
-        };
-        let tumble = match kw.string("tumble")? {
-            None => None,
-            Some(t) => Some(tumble(&t, &kw.label)?),
-        };
-        let chain = match kw.take("chain")? {
-            None => RawChain::Auto,
-            Some(v) if v.extract::<String>().is_ok_and(|s| s == "auto") => RawChain::Auto,
-            Some(v) => {
-                kw.dict
-                    .as_ref()
-                    .map(|d| d.set_item("chain", &v))
-                    .transpose()?;
-                match kw.count("chain")? {
-                    Some(n) => RawChain::Lags(n),
-                    None => RawChain::Auto,
-                }
-            }
-        };
-        Ok(ModelKw {
-            preset: kw.string("preset")?,
-            beta: kw.num("beta")?,
-            radius: kw.qty("radius")?,
-            speed: kw.qty("speed")?,
-            run_law,
-            tumble,
-            density: kw.qty("density")?,
-            volume_fraction: kw.qty("volume_fraction")?,
-            swimmers: kw.count("swimmers")?,
-            exclusion: kw.qty("exclusion")?,
-            samples: kw.count("samples")?,
-            rel_error: kw.num("rel_error")?,
-            max_samples: kw.count("max_samples")?,
-            chain,
-            seed: kw.count("seed")?,
-            threads: kw.count("threads")?,
-        })
-    }
-
-    /// The run law asked for: `run_law`, else fixed; `None` with a preset and no `run_law`.
-    fn run_law_name(&self) -> Option<RunLawName> {
-        match self.run_law {
-            Some(l) => Some(l),
-            None if self.preset.is_some() => None,
-            None => Some(RunLawName::Fixed),
         }
-    }
-
-    /// The run length: `lam`, or 100 for the laws that have one (with a preset: the
-    /// preset's); infinite runs have none.
-    fn lambda(&self, lam: Option<RawQuantity>) -> Option<RawQuantity> {
-        match (self.run_law, lam) {
-            (Some(RunLawName::Infinite), l) => l,
-            (_, Some(l)) => Some(l),
-            (_, None) if self.preset.is_some() => None,
-            (_, None) => Some(100.0.into()),
-        }
-    }
-
-    /// The scene these keywords describe (as `ModelArgs::raw_scene` of `src/cli/flags.rs`).
-    fn raw_scene(
-        &self,
-        name: &str,
-        lambda: Option<RawQuantity>,
-        bc: BcName,
-        side: Option<RawQuantity>,
-        label: &str,
-    ) -> PyResult<RawScene> {
-        let mut raw = RawScene {
-            version: Some(i64::from(scene::SCHEMA_VERSION)),
-            name: Some(name.to_string()),
-            ..Default::default()
-        };
-        let preset = self.preset.as_deref().and_then(scene::presets::find);
-        raw.swimmer.preset = self.preset.clone();
-        raw.swimmer.radius = self.radius.clone();
-        raw.swimmer.speed = self.speed.clone();
-        raw.swimmer.beta = self.beta;
-        raw.swimmer.run = match (preset, self.run_law_name(), lambda) {
-            (Some(_), None, None) => None,
-            (Some(p), law, length) => {
-                let law = law.unwrap_or(p.run_law);
-                let length = length.or_else(|| {
-                    (law != RunLawName::Infinite)
-                        .then(|| RawQuantity::Text(p.run_length.to_string()))
-                });
-                Some(RawRunLaw { law, length })
-            }
-            (None, law, length) => Some(RawRunLaw {
-                law: law.unwrap_or(RunLawName::Fixed),
-                length,
-            }),
-        };
-        raw.swimmer.tumble = match (&self.tumble, preset) {
-            (Some(t), _) => Some(t.clone()),
-            (None, Some(_)) => None,
-            (None, None) => Some(tumble("uniform", label)?),
-        };
-        raw.domain.bc = Some(bc);
-        raw.domain.side = side;
-        raw.suspension = match (&self.density, &self.volume_fraction, self.swimmers) {
-            (None, None, None) => RawSuspension {
-                density: Some(1e-6.into()),
-                ..Default::default()
-            },
-            (density, volume_fraction, swimmers) => RawSuspension {
-                swimmers,
-                density: density.clone(),
-                volume_fraction: volume_fraction.clone(),
-            },
-        };
-        raw.effects.far_field = Some(RawFarField {
-            exclusion: self.exclusion.clone(),
-        });
-        raw.measure.drr = Some(RawDrr {
-            samples: self.samples,
-            rel_error: self.rel_error,
-            max_samples: self.max_samples,
-            chain: Some(self.chain.clone()),
-        });
-        raw.run.seed = self.seed;
-        raw.run.threads = self.threads;
-        Ok(raw)
-    }
-}
-
-/// `tumble=`: `uniform`, `angle:DEG` or `cos:G` (the binary's `--tumble`).
-fn tumble(arg: &str, label: &str) -> PyResult<RawTumble> {
-    let number = |form: &str, v: &str| -> PyResult<f64> {
-        v.trim().parse::<f64>().map_err(|_| {
-            SceneError::new_err(format!("{label}: tumble {form} = {v:?}: not a number"))
-        })
     };
-    let (law, angle_deg, mean_cosine) = match arg.split_once(':') {
-        None if arg.trim() == "uniform" => (TumbleLawName::Uniform, None, None),
-        Some(("angle", v)) => (
-            TumbleLawName::FixedAngle,
-            Some(number("angle:DEG", v)?),
-            None,
+    let tumble = match kw.string("tumble")? {
+        None => None,
+        Some(t) => Some(
+            parse_tumble(&t)
+                .map_err(|e| SceneError::new_err(format!("{}: tumble {e}", kw.label)))?,
         ),
-        Some(("cos", v)) => (TumbleLawName::MeanCosine, None, Some(number("cos:G", v)?)),
-        _ => {
-            return Err(SceneError::new_err(format!(
-                "{label}: tumble = {arg:?}: unknown tumble law; use \"uniform\", \"angle:DEG\" or \"cos:G\""
-            )))
+    };
+    let chain = match kw.take("chain")? {
+        None => RawChain::Auto,
+        Some(v) if v.extract::<String>().is_ok_and(|s| s == "auto") => RawChain::Auto,
+        Some(v) => {
+            kw.dict
+                .as_ref()
+                .map(|d| d.set_item("chain", &v))
+                .transpose()?;
+            match kw.count("chain")? {
+                Some(n) => RawChain::Lags(n),
+                None => RawChain::Auto,
+            }
         }
     };
-    Ok(RawTumble {
-        law,
-        angle_deg,
-        mean_cosine,
+    Ok(ModelOptions {
+        preset: kw.string("preset")?,
+        beta: kw.num("beta")?,
+        radius: kw.qty("radius")?,
+        speed: kw.qty("speed")?,
+        run_law,
+        tumble,
+        density: kw.qty("density")?,
+        volume_fraction: kw.qty("volume_fraction")?,
+        swimmers: kw.count("swimmers")?,
+        exclusion: kw.qty("exclusion")?,
+        samples: kw.count("samples")?,
+        rel_error: kw.num("rel_error")?,
+        max_samples: kw.count("max_samples")?,
+        chain,
+        seed: kw.count("seed")?,
+        threads: kw.count("threads")?,
     })
 }
 
@@ -847,14 +673,14 @@ fn capture_choice(
 fn drr<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
     let label = "stir.drr()";
     let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
-    let model = ModelKw::take(&kw)?;
+    let model = model_options(&kw)?;
     let lam = kw.qty("lam")?;
     let bc = bc_name(kw.string("bc")?, label)?;
     let side = kw.qty("box")?;
     let force = kw.flag("force")?;
     let cb = kw.callback()?;
     kw.finish()?;
-    let raw = model.raw_scene("drr", model.lambda(lam), bc, side, label)?;
+    let raw = model.raw_scene("drr", model.run_length(lam), bc, side);
     let scene = validate(raw, label)?;
     let cfg = drr_config(&scene, label)?;
     gate(&cost::estimate_drr(&cfg), force, label)?;
@@ -883,7 +709,7 @@ fn drr_csv(scene: &Scene, cfg: &DrrConfig, r: &DrrResult) -> PyResult<Vec<u8>> {
 fn split<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
     let label = "stir.split()";
     let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
-    let model = ModelKw::take(&kw)?;
+    let model = model_options(&kw)?;
     let lam = kw.qty("lam")?;
     let near_radius = kw.qty("near_radius")?;
     let tolerance = kw.num("tolerance")?;
@@ -891,12 +717,8 @@ fn split<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Boun
     let force = kw.flag("force")?;
     let cb = kw.callback()?;
     kw.finish()?;
-    let lambda = match (&lam, &model.preset) {
-        (Some(l), _) => Some(l.clone()),
-        (None, Some(_)) => None,
-        (None, None) => Some(100.0.into()),
-    };
-    let mut raw = model.raw_scene("split", lambda, BcName::Unbounded, None, label)?;
+    let lambda = model.run_length(lam);
+    let mut raw = model.raw_scene("split", lambda, BcName::Unbounded, None);
     raw.effects.near_field = Some(RawNearField {
         radius: near_radius,
         tolerance,
@@ -919,7 +741,7 @@ fn split<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Boun
 fn pdf<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyDict>> {
     let label = "stir.pdf()";
     let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
-    let mut model = ModelKw::take(&kw)?;
+    let mut model = model_options(&kw)?;
     let lam = kw.qty("lam")?;
     let side = kw.qty("box")?;
     let t = kw.qty_list("t")?;
@@ -934,8 +756,8 @@ fn pdf<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<
         )));
     };
     // As `stir pdf`: the density is 1e-6 unless given, samples 2e5 unless given.
-    if model.density.is_none() && model.volume_fraction.is_none() && model.swimmers.is_none() {
-        model.density = Some(1e-6.into());
+    if !model.has_suspension() {
+        model.density = Some(DEFAULT_DENSITY.into());
     }
     model.samples = Some(model.samples.unwrap_or(DEFAULT_PDF_SAMPLES));
     model.rel_error = None;
@@ -943,13 +765,7 @@ fn pdf<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<
         Some(l) => (BcName::Periodic, Some(l)),
         None => (BcName::Unbounded, None),
     };
-    let lambda = match (&lam, &model.preset) {
-        (Some(l), _) => Some(l.clone()),
-        (None, Some(_)) => None,
-        (None, None) => Some(100.0.into()),
-    }
-    .filter(|_| model.run_law != Some(RunLawName::Infinite));
-    let raw = model.raw_scene("pdf", lambda, bc, side, label)?;
+    let raw = model.raw_scene("pdf", model.run_length(lam), bc, side);
     let scene = validate(raw, label)?;
     let values = |key: &str, v: &[RawQuantity], kind: Kind| -> PyResult<Vec<f64>> {
         v.iter()
@@ -1028,7 +844,7 @@ fn scan<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound
     use stir::scene::raw::{RawScan, RawTimes};
     let label = "stir.scan()";
     let kw = Kw::new(kw.map(|d| d.copy()).transpose()?.as_ref(), label);
-    let model = ModelKw::take(&kw)?;
+    let model = model_options(&kw)?;
     let boxes = kw.qty_list("box")?.unwrap_or_default();
     let bcs: Vec<BcName> = match kw.take("bc")? {
         None => vec![BcName::Periodic, BcName::Antipodal],
@@ -1108,7 +924,7 @@ fn scan<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound
     } else {
         (BcName::Unbounded, None)
     };
-    let mut raw = model.raw_scene("scan", lambda, bc, side, label)?;
+    let mut raw = model.raw_scene("scan", lambda, bc, side);
     raw.measure.scan = Some(if boxed {
         RawScan {
             lambda_over_box: Some(grid),

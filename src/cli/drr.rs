@@ -1,7 +1,6 @@
 //! `stir drr` and `stir scan`: the fast estimator from flags.
 
 use std::io::Write;
-use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -16,7 +15,9 @@ use stir::scene::raw::{BcName, RawQuantity, RawScan, RawTimes};
 use stir::scene::validate::MAX_GRID_POINTS;
 use stir::scene::SceneError;
 
-use super::flags::{self, parse_count, BcArg, FlagError, ModelArgs, RunLawArg};
+use super::flags::{
+    self, parse_count, BcArg, FlagError, FolderArgs, JournalArgs, ModelArgs, RunLawArg,
+};
 
 /// `stir drr`.
 #[derive(Args)]
@@ -36,27 +37,10 @@ pub struct DrrArgs {
     /// Print one CSV row (with header) instead of a summary.
     #[arg(long)]
     csv: bool,
-    /// No progress report and no work estimate on standard error.
-    #[arg(long)]
-    quiet: bool,
-    /// Start even when the estimated work is beyond the limit (see `stir::cost`).
-    #[arg(long)]
-    force: bool,
-    /// Output directory: drr.csv, scene.toml and a journal of the estimator's blocks (for
-    /// --resume, --shard and `stir merge`).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Write into the output folder even when it holds files that no stir run wrote there
-    /// (outputs replace files of the same name; nothing else is touched).
-    #[arg(long, requires = "out")]
-    overwrite: bool,
-    /// Continue the estimate journaled in --out (a journal of another estimate is refused).
-    #[arg(long, requires = "out")]
-    resume: bool,
-    /// Run only shard I of N of the blocks (needs --samples: a --rel-error target cannot be
-    /// split); combine the shards' folders with `stir merge`.
-    #[arg(long, requires = "out", value_parser = super::run::parse_shard)]
-    shard: Option<stir::ops::Shard>,
+    #[command(flatten)]
+    folder: FolderArgs,
+    #[command(flatten)]
+    journal: JournalArgs,
 }
 
 /// `stir scan`.
@@ -84,28 +68,14 @@ pub struct ScanArgs {
     /// Number of log-spaced points.
     #[arg(long, default_value_t = 13, value_parser = parse_count, allow_hyphen_values = true)]
     points: i64,
-    /// Output directory for scan.csv, scan.svg and a journal of the blocks (for --resume,
-    /// --shard and `stir merge`).
-    #[arg(long, default_value = "out/scan")]
-    out: PathBuf,
-    /// Write into the output folder even when it holds files that no stir run wrote there
-    /// (outputs replace files of the same name; nothing else is touched).
-    #[arg(long)]
-    overwrite: bool,
-    /// No progress report and no work estimate on standard error.
-    #[arg(long)]
-    quiet: bool,
-    /// Start even when the estimated work is beyond the limit (see `stir::cost`).
-    #[arg(long)]
-    force: bool,
-    /// Continue the scan journaled in --out (a journal of another scan is refused).
-    #[arg(long)]
-    resume: bool,
-    /// Run only shard I of N of the blocks of all points (needs --samples: a --rel-error
-    /// target cannot be split); combine the shards' folders with `stir merge`.
-    #[arg(long, value_parser = super::run::parse_shard)]
-    shard: Option<stir::ops::Shard>,
+    #[command(flatten)]
+    folder: FolderArgs,
+    #[command(flatten)]
+    journal: JournalArgs,
 }
+
+/// The folder of `stir scan` when `--out` is not given.
+const SCAN_OUT: &str = "out/scan";
 
 /// The estimator's configuration of a scene built from flags: straight swimmers are the
 /// `--run-law` flag's fault.
@@ -116,34 +86,26 @@ fn config(scene: &stir::scene::Scene) -> Result<DrrConfig> {
     })
 }
 
-/// The run length a `drr` invocation asks for: the flag, or 100 for the laws that have one
-/// (with a preset: the preset's).
-fn lambda_of(m: &ModelArgs, lambda: Option<RawQuantity>) -> Option<RawQuantity> {
-    match (m.run_law, lambda) {
-        (Some(RunLawArg::Infinite), l) => l,
-        (_, Some(l)) => Some(l),
-        (_, None) if m.preset.is_some() => None,
-        (_, None) => Some(100.0.into()),
-    }
-}
-
 /// `stir drr`.
 pub fn cmd_drr(a: DrrArgs) -> Result<()> {
-    let raw = a.model.raw_scene(
+    let model = a.model.options()?;
+    let dir = a.folder.optional(&a.journal)?;
+    let raw = model.raw_scene(
         "drr",
-        lambda_of(&a.model, a.lambda.clone()),
+        model.run_length(a.lambda.clone()),
         a.bc.raw(),
         a.box_side.clone(),
-    )?;
+    );
     let scene = flags::validate(raw).map_err(|e| a.model.mark_defaults(e))?;
     let cfg = config(&scene)?;
     let estimate = cost::estimate_drr(&cfg);
-    super::gate(&estimate, a.force, "command line")?;
-    if let Some(dir) = a.out.clone() {
-        return drr_journaled(&a, &scene, &cfg, &estimate, &dir);
+    let quiet = a.model.exec.quiet;
+    super::gate(&estimate, a.model.exec.force, "command line")?;
+    if let Some(dir) = dir {
+        return drr_journaled(&a, &scene, &cfg, &estimate, dir);
     }
-    super::announce(&estimate, cfg.exec.threads, a.quiet);
-    let progress = Progress::new("drr", "blocks", cost::drr_blocks(&cfg), a.quiet);
+    super::announce(&estimate, cfg.exec.threads, quiet);
+    let progress = Progress::new("drr", "blocks", cost::drr_blocks(&cfg), quiet);
     let d = stir::driver::Driver::new(cfg.exec.threads)?.progress(&progress);
     d.expect(cost::drr_blocks(&cfg));
     let r = estimate_drr_on(&cfg, &d, 0);
@@ -176,17 +138,18 @@ fn drr_journaled(
     estimate: &cost::WorkEstimate,
     dir: &std::path::Path,
 ) -> Result<()> {
-    let opts = super::run::journal_options(scene, a.quiet, a.resume, a.shard);
+    let quiet = a.model.exec.quiet;
+    let opts = super::run::journal_options(scene, quiet, &a.journal);
     stir::ops::block_header(scene, cfg, &opts)?;
-    let mut out = OutputSet::open_with(dir, a.overwrite)?;
-    super::announce(estimate, cfg.exec.threads, a.quiet);
+    let mut out = OutputSet::open_with(dir, a.folder.overwrite)?;
+    super::announce(estimate, cfg.exec.threads, quiet);
     super::run::catch_signals();
-    let label = super::run::shard_label("drr", a.shard);
-    let progress = Progress::new(&label, "blocks", cost::drr_blocks(cfg), a.quiet);
+    let label = super::run::shard_label("drr", a.journal.shard);
+    let progress = Progress::new(&label, "blocks", cost::drr_blocks(cfg), quiet);
     let file = stir::ops::journal::JOURNAL_FILE;
     let run = stir::ops::run_blocks_journaled(scene, cfg, (out.dir(), file), &opts, &progress)?;
     progress.finish();
-    super::run::report_journal(&run, "blocks", a.quiet);
+    super::run::report_journal(&run, "blocks", quiet);
     if run.interrupted {
         // The estimate of the blocks done so far is not a result: nothing is written but the
         // journal (dropping `out` keeps the previous set).
@@ -216,7 +179,7 @@ fn drr_journaled(
         if let Some(u) = scene.units {
             writeln!(o, "{}", u.drr_summary(r))?;
         }
-        if let Some(s) = a.shard {
+        if let Some(s) = a.journal.shard {
             writeln!(o, "  shard {s}: merge the shards with `stir merge`")?;
         }
         writeln!(o, "outputs in {}", dir.display())?;
@@ -247,7 +210,7 @@ pub fn cmd_scan(a: ScanArgs) -> Result<()> {
     let boxed = !a.boxes.is_empty();
     // The run length is a placeholder that every point of the sweep replaces (as in
     // scenarios/scaling_function.toml); infinite runs have none.
-    let lambda = (a.model.run_law != Some(RunLawArg::Infinite)).then_some(1.0.into());
+    let lambda = (a.model.swimmer.run_law != Some(RunLawArg::Infinite)).then_some(1.0.into());
     let (bc, side) = if boxed {
         (
             a.bc.first().copied().unwrap_or(BcArg::Periodic).raw(),
@@ -279,26 +242,28 @@ pub fn cmd_scan(a: ScanArgs) -> Result<()> {
         .context("the sweep is missing after validation")?;
     let base = config(&scene)?;
     let estimate = cost::estimate_sweep(&base, sweep);
-    super::gate(&estimate, a.force, "command line")?;
-    let opts = super::run::journal_options(&scene, a.quiet, a.resume, a.shard);
+    let (quiet, shard) = (a.model.exec.quiet, a.journal.shard);
+    let dir = a.folder.out.clone().unwrap_or_else(|| SCAN_OUT.into());
+    super::gate(&estimate, a.model.exec.force, "command line")?;
+    let opts = super::run::journal_options(&scene, quiet, &a.journal);
     stir::ops::scan_header(&scene, &base, sweep, &opts)?;
-    let mut out = OutputSet::open_with(&a.out, a.overwrite)?;
-    super::announce(&estimate, base.exec.threads, a.quiet);
+    let mut out = OutputSet::open_with(&dir, a.folder.overwrite)?;
+    super::announce(&estimate, base.exec.threads, quiet);
     super::run::catch_signals();
-    let label = super::run::shard_label("scan", a.shard);
-    let progress = Progress::new(&label, "blocks", cost::sweep_blocks(&base, sweep), a.quiet);
+    let label = super::run::shard_label("scan", shard);
+    let progress = Progress::new(&label, "blocks", cost::sweep_blocks(&base, sweep), quiet);
     let file = (out.dir(), stir::ops::journal::JOURNAL_FILE);
     let run = stir::ops::run_scan_journaled(&scene, (&base, sweep), file, &opts, &progress)?;
     progress.finish();
-    super::run::report_journal(&run, "blocks", a.quiet);
+    super::run::report_journal(&run, "blocks", quiet);
     if run.interrupted {
-        return Err(super::run::interrupted_estimate(&a.out).into());
+        return Err(super::run::interrupted_estimate(&dir).into());
     }
-    if let Some(s) = a.shard {
+    if let Some(s) = shard {
         super::run::commit_with_scene(out, &scene)?;
         println!(
             "shard {s} of the scan in {}: merge the shards' folders with `stir merge`",
-            a.out.display()
+            dir.display()
         );
         return Ok(());
     }
@@ -309,8 +274,8 @@ pub fn cmd_scan(a: ScanArgs) -> Result<()> {
     }
     println!(
         "wrote {}/scan.csv and {}/scan.svg",
-        a.out.display(),
-        a.out.display()
+        dir.display(),
+        dir.display()
     );
     Ok(())
 }

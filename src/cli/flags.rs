@@ -2,19 +2,21 @@
 //! like a scene file, so that a flag error is the scene validator's error under the flag's
 //! name (`error: command line: --lambda = -3: must be a finite number > 0`).
 
+use std::path::{Path, PathBuf};
+
 use clap::{Args, ValueEnum};
 
-use stir::scene::raw::{
-    BcName, RawChain, RawDrr, RawFarField, RawQuantity, RawRunLaw, RawScene, RawSuspension,
-    RawTumble, RunLawName, TumbleLawName,
-};
+use stir::ops::Shard;
+use stir::scene::options::{front_name, parse_tumble, ModelOptions, TumbleSyntax};
+use stir::scene::raw::{BcName, RawChain, RawQuantity, RawScene, RunLawName};
 use stir::scene::{self, Scene, SceneError};
 
-/// Flags shared by `drr` and `scan`; defaults are the paper's (a = V = 1, β = 2). Lengths,
-/// speeds and densities may carry a unit (`--radius 1um --speed 20um/s --density 1e9/ml`);
-/// the radius and speed then set the swimmer units every plain number is in.
+/// The swimmer flags of every command that takes its model from flags (`drr`, `scan`,
+/// `split`, `pdf`); defaults are the paper's (a = V = 1, β = 2). Lengths and speeds may carry a
+/// unit (`--radius 1um --speed 20um/s`); the radius and speed then set the swimmer units every
+/// plain number is in.
 #[derive(Args, Clone, Debug)]
-pub struct ModelArgs {
+pub struct SwimmerArgs {
     /// An organism (e_coli, c_reinhardtii, janus_colloid): radius, speed, β, run and tumble
     /// laws in physical units; the other flags override it.
     #[arg(long)]
@@ -35,6 +37,18 @@ pub struct ModelArgs {
     /// uniform, or the preset's.
     #[arg(long)]
     pub tumble: Option<String>,
+    /// Exclusion radius ε (length): runs passing within ε of the tracer are left out.
+    /// Default: the radius. 0 gives the pure point-dipole model.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_quantity)]
+    pub exclusion: Option<RawQuantity>,
+}
+
+/// The model and sampling flags of `drr`, `scan` and `split`: the swimmer, the suspension and
+/// the estimator's budget.
+#[derive(Args, Clone, Debug)]
+pub struct ModelArgs {
+    #[command(flatten)]
+    pub swimmer: SwimmerArgs,
     /// Number density n (1/length³, e.g. 1e9/ml); default 1e-6 unless --volume-fraction or
     /// --swimmers.
     #[arg(long, allow_hyphen_values = true, value_parser = parse_quantity)]
@@ -45,10 +59,6 @@ pub struct ModelArgs {
     /// Swimmer count in the box (n = N / L³); integer forms such as 2e3 are accepted.
     #[arg(long, allow_hyphen_values = true, value_parser = parse_count)]
     pub swimmers: Option<i64>,
-    /// Exclusion radius ε (length): runs passing within ε of the tracer are left out.
-    /// Default: the radius. 0 gives the pure point-dipole model.
-    #[arg(long, allow_hyphen_values = true, value_parser = parse_quantity)]
-    pub exclusion: Option<RawQuantity>,
     /// Number of sampled chains (default 1e6 unless --rel-error); 1e6 and 1000000 both work.
     #[arg(long, allow_hyphen_values = true, value_parser = parse_count)]
     pub samples: Option<i64>,
@@ -61,12 +71,78 @@ pub struct ModelArgs {
     /// Correlation lags in the long-time value: auto or a number.
     #[arg(long, default_value = "auto", value_parser = parse_chain, allow_hyphen_values = true)]
     pub chain: RawChain,
-    /// Master seed.
+    #[command(flatten)]
+    pub exec: ExecArgs,
+}
+
+/// The execution flags of every command that computes (`run`, `drr`, `scan`, `split`, `pdf`,
+/// `cost`): none of them changes the model.
+#[derive(Args, Clone, Debug)]
+pub struct ExecArgs {
+    /// Master seed (overrides a scene's run.seed).
     #[arg(long, allow_hyphen_values = true, value_parser = parse_count)]
     pub seed: Option<i64>,
-    /// Worker threads (0 = all cores).
+    /// Worker threads, 0 = all cores (overrides a scene's run.threads).
     #[arg(long, allow_hyphen_values = true, value_parser = parse_count)]
     pub threads: Option<i64>,
+    /// No progress report and no work estimate on standard error.
+    #[arg(long)]
+    pub quiet: bool,
+    /// Start even when the estimated work, memory or journal is beyond the limits (see
+    /// `stir::cost`).
+    #[arg(long)]
+    pub force: bool,
+}
+
+/// The output-folder flags of every command that writes one. What the folder holds, and its
+/// default, are in each command's help.
+#[derive(Args, Clone, Debug)]
+pub struct FolderArgs {
+    /// Output directory: the command's outputs and the scene.toml they came from.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write into the output folder even when it holds files that no stir run wrote there
+    /// (outputs replace files of the same name; nothing else is touched).
+    #[arg(long)]
+    pub overwrite: bool,
+}
+
+/// The journal flags of every command whose work is journaled in its output folder.
+#[derive(Args, Clone, Debug)]
+pub struct JournalArgs {
+    /// Continue the work journaled in --out: skip the blocks (or realizations) already done;
+    /// a journal of other work (scene, seed, version or shard) is refused. Without a journal,
+    /// start afresh.
+    #[arg(long)]
+    pub resume: bool,
+    /// Run only shard I of N (1 ≤ I ≤ N): the I-th of N contiguous ranges of the blocks or
+    /// realizations (needs a fixed budget: a relative-error target cannot be split); combine
+    /// the shards' folders with `stir merge`.
+    #[arg(long, value_parser = parse_shard)]
+    pub shard: Option<Shard>,
+}
+
+impl FolderArgs {
+    /// The folder, refusing `--overwrite` (and `journal`'s flags) without `--out`, for the
+    /// commands whose folder is optional (without one they only print).
+    pub fn optional(&self, journal: &JournalArgs) -> Result<Option<&Path>, FlagError> {
+        if self.out.is_none() {
+            let given = [
+                ("--overwrite", self.overwrite),
+                ("--resume", journal.resume),
+                ("--shard", journal.shard.is_some()),
+            ];
+            if let Some((flag, _)) = given.iter().find(|(_, on)| *on) {
+                return Err(FlagError::NeedsOut(flag));
+            }
+        }
+        Ok(self.out.as_deref())
+    }
+}
+
+/// `--shard I/N`.
+pub fn parse_shard(text: &str) -> Result<Shard, String> {
+    Shard::parse(text).ok_or_else(|| format!("{text:?}: must be I/N with integers 1 ≤ I ≤ N"))
 }
 
 /// `--run-law`.
@@ -138,16 +214,11 @@ pub fn parse_chain(s: &str) -> Result<RawChain, String> {
 #[derive(Debug, thiserror::Error)]
 pub enum FlagError {
     /// `--tumble` is not one of its forms.
-    #[error("command line: --tumble = {0:?}: unknown tumble law; use uniform, angle:DEG or cos:G")]
-    TumbleLaw(String),
-    /// A number of `--tumble` is not a number.
-    #[error("command line: --tumble {form} = {value:?}: not a number")]
-    TumbleNumber {
-        /// `angle:DEG` or `cos:G`.
-        form: &'static str,
-        /// What was given.
-        value: String,
-    },
+    #[error("command line: --tumble {0}")]
+    Tumble(#[from] TumbleSyntax),
+    /// A folder flag without `--out` on a command whose folder is optional.
+    #[error("command line: {0} needs --out (the folder to write, resume or shard in)")]
+    NeedsOut(&'static str),
     /// `--from` is not a finite number > 0.
     #[error("command line: --from = {0}: must be a finite number > 0")]
     From(String),
@@ -195,68 +266,6 @@ impl stir::Classify for FlagError {
     }
 }
 
-/// `--tumble` as the scene's tumble table.
-fn tumble(arg: &str) -> Result<RawTumble, FlagError> {
-    let number = |form: &'static str, v: &str| -> Result<f64, FlagError> {
-        v.trim()
-            .parse::<f64>()
-            .map_err(|_| FlagError::TumbleNumber {
-                form,
-                value: v.to_string(),
-            })
-    };
-    let (law, angle_deg, mean_cosine) = match arg.split_once(':') {
-        None if arg.trim() == "uniform" => (TumbleLawName::Uniform, None, None),
-        Some(("angle", v)) => (
-            TumbleLawName::FixedAngle,
-            Some(number("angle:DEG", v)?),
-            None,
-        ),
-        Some(("cos", v)) => (TumbleLawName::MeanCosine, None, Some(number("cos:G", v)?)),
-        _ => return Err(FlagError::TumbleLaw(arg.to_string())),
-    };
-    Ok(RawTumble {
-        law,
-        angle_deg,
-        mean_cosine,
-    })
-}
-
-/// The scene keys the flags write, so that flag errors are the scene validator's errors,
-/// reported under the flag's name. `scan` adds its grid's flags.
-const FLAG_KEYS: &[(&str, &str)] = &[
-    ("swimmer.preset", "--preset"),
-    ("swimmer.run.length", "--lambda"),
-    ("swimmer.run.law", "--run-law"),
-    ("swimmer.run", "--run-law"),
-    ("swimmer.radius", "--radius"),
-    ("swimmer.speed", "--speed"),
-    ("swimmer.beta", "--beta"),
-    ("swimmer.tumble.angle_deg", "--tumble angle:DEG"),
-    ("swimmer.tumble.mean_cosine", "--tumble cos:G"),
-    ("swimmer.tumble.law", "--tumble"),
-    ("domain.bc", "--bc"),
-    ("domain.box", "--box"),
-    ("suspension.swimmers", "--swimmers"),
-    ("suspension.density", "--density"),
-    ("suspension.volume_fraction", "--volume-fraction"),
-    ("suspension", "--density/--volume-fraction/--swimmers"),
-    ("effects.far_field.exclusion", "--exclusion"),
-    ("effects.near_field.radius", "--near-radius"),
-    ("effects.near_field.tolerance", "--tolerance"),
-    ("measure.drr.samples", "--samples"),
-    ("measure.drr.rel_error", "--rel-error"),
-    ("measure.drr.max_samples", "--max-samples"),
-    ("measure.drr", "--samples/--rel-error"),
-    ("measure.drr.chain", "--chain"),
-    ("measure.scan.lambda_over_box", "--from/--to/--points"),
-    ("measure.scan.lambda", "--from/--to/--points"),
-    ("measure.scan.boxes", "--box"),
-    ("measure.scan.bcs", "--bc"),
-    ("run.seed", "--seed"),
-    ("run.threads", "--threads"),
-];
-
 /// Validate `raw` like a scene file labelled `command line`, with keys renamed to the flags
 /// that set them.
 pub fn validate(raw: RawScene) -> Result<Scene, SceneError> {
@@ -265,29 +274,55 @@ pub fn validate(raw: RawScene) -> Result<Scene, SceneError> {
 
 /// A validator error with its key renamed to the flag that set it.
 pub fn rename(e: SceneError) -> SceneError {
-    e.rename_key(|k| {
-        FLAG_KEYS
-            .iter()
-            .find(|(key, _)| *key == k)
-            .map(|(_, flag)| flag.to_string())
-    })
+    e.rename_key(|k| front_name(k, true).map(str::to_string))
+}
+
+impl SwimmerArgs {
+    /// The run law `--run-law` asks for, if given.
+    pub fn run_law_name(&self) -> Option<RunLawName> {
+        self.run_law.map(|l| match l {
+            RunLawArg::Fixed => RunLawName::Fixed,
+            RunLawArg::Exponential => RunLawName::Exponential,
+            RunLawArg::Infinite => RunLawName::Infinite,
+        })
+    }
+
+    /// The library's model options of these flags and `exec`'s, with no suspension and no
+    /// sampling option.
+    pub fn options(&self, exec: &ExecArgs) -> Result<ModelOptions, FlagError> {
+        Ok(ModelOptions {
+            preset: self.preset.clone(),
+            beta: self.beta,
+            radius: self.radius.clone(),
+            speed: self.speed.clone(),
+            run_law: self.run_law_name(),
+            tumble: self.tumble.as_deref().map(parse_tumble).transpose()?,
+            exclusion: self.exclusion.clone(),
+            seed: exec.seed,
+            threads: exec.threads,
+            ..ModelOptions::default()
+        })
+    }
 }
 
 impl ModelArgs {
-    /// The run law these flags ask for (`--run-law`, else fixed); `None` when a preset gives
-    /// it and `--run-law` is absent.
-    pub fn run_law_name(&self) -> Option<RunLawName> {
-        match self.run_law {
-            Some(RunLawArg::Fixed) => Some(RunLawName::Fixed),
-            Some(RunLawArg::Exponential) => Some(RunLawName::Exponential),
-            Some(RunLawArg::Infinite) => Some(RunLawName::Infinite),
-            None if self.preset.is_some() => None,
-            None => Some(RunLawName::Fixed),
-        }
+    /// The library's model options of these flags.
+    pub fn options(&self) -> Result<ModelOptions, FlagError> {
+        Ok(ModelOptions {
+            density: self.density.clone(),
+            volume_fraction: self.volume_fraction.clone(),
+            swimmers: self.swimmers,
+            samples: self.samples,
+            rel_error: self.rel_error,
+            max_samples: self.max_samples,
+            chain: self.chain.clone(),
+            ..self.swimmer.options(&self.exec)?
+        })
     }
 
     /// The scene these flags describe, with run length `lambda` (`None`: the law's default, or
-    /// the preset's; an infinite run has none) in the domain `bc` with side `side`.
+    /// the preset's; an infinite run has none) in the domain `bc` with side `side`
+    /// ([`ModelOptions::raw_scene`]).
     pub fn raw_scene(
         &self,
         name: &str,
@@ -295,63 +330,7 @@ impl ModelArgs {
         bc: BcName,
         side: Option<RawQuantity>,
     ) -> Result<RawScene, FlagError> {
-        let mut raw = RawScene {
-            version: Some(i64::from(scene::SCHEMA_VERSION)),
-            name: Some(name.to_string()),
-            ..Default::default()
-        };
-        let preset = self.preset.as_deref().and_then(scene::presets::find);
-        raw.swimmer.preset = self.preset.clone();
-        raw.swimmer.radius = self.radius.clone();
-        raw.swimmer.speed = self.speed.clone();
-        raw.swimmer.beta = self.beta;
-        // A preset's run law stays unless a flag changes it; `--lambda` alone keeps its law,
-        // `--run-law` alone its length.
-        raw.swimmer.run = match (preset, self.run_law_name(), lambda) {
-            (Some(_), None, None) => None,
-            (Some(p), law, length) => {
-                let law = law.unwrap_or(p.run_law);
-                let length = length.or_else(|| {
-                    (law != RunLawName::Infinite)
-                        .then(|| RawQuantity::Text(p.run_length.to_string()))
-                });
-                Some(RawRunLaw { law, length })
-            }
-            (None, law, length) => Some(RawRunLaw {
-                law: law.unwrap_or(RunLawName::Fixed),
-                length,
-            }),
-        };
-        raw.swimmer.tumble = match (&self.tumble, preset) {
-            (Some(t), _) => Some(tumble(t)?),
-            (None, Some(_)) => None,
-            (None, None) => Some(tumble("uniform")?),
-        };
-        raw.domain.bc = Some(bc);
-        raw.domain.side = side;
-        raw.suspension = match (&self.density, &self.volume_fraction, self.swimmers) {
-            (None, None, None) => RawSuspension {
-                density: Some(1e-6.into()),
-                ..Default::default()
-            },
-            (density, volume_fraction, swimmers) => RawSuspension {
-                swimmers,
-                density: density.clone(),
-                volume_fraction: volume_fraction.clone(),
-            },
-        };
-        raw.effects.far_field = Some(RawFarField {
-            exclusion: self.exclusion.clone(),
-        });
-        raw.measure.drr = Some(RawDrr {
-            samples: self.samples,
-            rel_error: self.rel_error,
-            max_samples: self.max_samples,
-            chain: Some(self.chain.clone()),
-        });
-        raw.run.seed = self.seed;
-        raw.run.threads = self.threads;
-        Ok(raw)
+        Ok(self.options()?.raw_scene(name, lambda, bc, side))
     }
 
     /// `e` with `--density` marked as the default when the user gave no suspension flag (the

@@ -2,7 +2,6 @@
 //! (`stir::estimate::pdf`), printed as a table or as CSV.
 
 use std::io::Write;
-use std::path::PathBuf;
 
 use anyhow::Result;
 use clap::Args;
@@ -16,11 +15,12 @@ use stir::estimate::pdf::{predict_with, PdfPredictConfig, PdfPredictParams, PdfP
 use stir::model::Model;
 use stir::output::OutputSet;
 use stir::progress::Progress;
-use stir::scene::raw::{BcName, RawChain, RawQuantity};
+use stir::scene::options::ModelOptions;
+use stir::scene::raw::{BcName, RawQuantity};
 use stir::scene::{DrrStop, Scene};
 use stir::units::Kind;
 
-use super::flags::{self, FlagError, ModelArgs, RunLawArg};
+use super::flags::{self, ExecArgs, FlagError, FolderArgs, JournalArgs, SwimmerArgs};
 
 /// Default samples per output time.
 pub const DEFAULT_SAMPLES: i64 = 200_000;
@@ -28,12 +28,8 @@ pub const DEFAULT_SAMPLES: i64 = 200_000;
 /// `stir pdf`.
 #[derive(Args)]
 pub struct PdfArgs {
-    /// An organism (e_coli, c_reinhardtii, janus_colloid); the other flags override it.
-    #[arg(long)]
-    preset: Option<String>,
-    /// Dimensionless dipole strength β = κ/(V a²); > 0 pusher, < 0 puller.
-    #[arg(long, allow_hyphen_values = true)]
-    beta: Option<f64>,
+    #[command(flatten)]
+    swimmer: SwimmerArgs,
     /// Mean run length λ (length); default 100, or the preset's.
     #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
     lambda: Option<RawQuantity>,
@@ -49,22 +45,6 @@ pub struct PdfArgs {
         value_parser = flags::parse_quantity
     )]
     t: Vec<RawQuantity>,
-    /// Run-length law (default fixed, or the preset's).
-    #[arg(long, value_enum)]
-    run_law: Option<RunLawArg>,
-    /// Tumble law: uniform, angle:DEG (fixed turning angle) or cos:G (mean cosine G).
-    #[arg(long)]
-    tumble: Option<String>,
-    /// Swimmer radius a (length).
-    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
-    radius: Option<RawQuantity>,
-    /// Swimming speed V (length/time).
-    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
-    speed: Option<RawQuantity>,
-    /// Exclusion radius ε (length): runs passing within ε of the tracer are left out.
-    /// Default: the radius.
-    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
-    exclusion: Option<RawQuantity>,
     /// Periodic box side L (length), as the event engine's boxes, with round(n L³) swimmers;
     /// default open space.
     #[arg(long = "box", allow_hyphen_values = true, value_parser = flags::parse_quantity)]
@@ -80,39 +60,18 @@ pub struct PdfArgs {
     /// Samples per output time (default 2e5).
     #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_count)]
     samples: Option<i64>,
-    /// Master seed.
-    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_count)]
-    seed: Option<i64>,
-    /// Worker threads (0 = all cores).
-    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_count)]
-    threads: Option<i64>,
     /// Print the characteristic function `log φ_t(q)` instead of the exceedances.
     #[arg(long)]
     phi: bool,
     /// Print CSV (with header) instead of a table.
     #[arg(long)]
     csv: bool,
-    /// Run even when the estimated work is above the limits.
-    #[arg(long)]
-    force: bool,
-    /// No progress report and no work estimate on standard error.
-    #[arg(long)]
-    quiet: bool,
-    /// Output directory: prediction.csv, log_phi.csv, scene.toml and a journal of the groups
-    /// of blocks (for --resume, --shard and `stir merge`).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Write into the output folder even when it holds files that no stir run wrote there
-    /// (outputs replace files of the same name; nothing else is touched).
-    #[arg(long, requires = "out")]
-    overwrite: bool,
-    /// Continue the prediction journaled in --out (a journal of another one is refused).
-    #[arg(long, requires = "out")]
-    resume: bool,
-    /// Run only shard I of N of the groups of blocks (all times together); combine the
-    /// shards' folders with `stir merge`.
-    #[arg(long, requires = "out", value_parser = super::run::parse_shard)]
-    shard: Option<stir::ops::Shard>,
+    #[command(flatten)]
+    exec: ExecArgs,
+    #[command(flatten)]
+    folder: FolderArgs,
+    #[command(flatten)]
+    journal: JournalArgs,
 }
 
 /// One row of `stir pdf --csv`.
@@ -142,35 +101,16 @@ fn value_error(flag: &'static str, value: String, rule: &'static str) -> anyhow:
 /// The prediction's scene (its model) and configuration from the flags, validated (exit
 /// code 2 on bad input).
 pub fn config(a: &PdfArgs) -> Result<(Scene, PdfPredictConfig)> {
-    let model = ModelArgs {
-        preset: a.preset.clone(),
-        beta: a.beta,
-        radius: a.radius.clone(),
-        speed: a.speed.clone(),
-        run_law: a.run_law,
-        tumble: a.tumble.clone(),
+    let model = ModelOptions {
         density: Some(a.density.clone()),
-        volume_fraction: None,
-        swimmers: None,
-        exclusion: a.exclusion.clone(),
         samples: Some(a.samples.unwrap_or(DEFAULT_SAMPLES)),
-        rel_error: None,
-        max_samples: None,
-        chain: RawChain::Auto,
-        seed: a.seed,
-        threads: a.threads,
+        ..a.swimmer.options(&a.exec)?
     };
     let (bc, side) = match &a.side {
         Some(l) => (BcName::Periodic, Some(l.clone())),
         None => (BcName::Unbounded, None),
     };
-    let lambda = match (&a.lambda, &a.preset) {
-        (Some(l), _) => Some(l.clone()),
-        (None, Some(_)) => None,
-        (None, None) => Some(100.0.into()),
-    }
-    .filter(|_| a.run_law != Some(RunLawArg::Infinite));
-    let raw = model.raw_scene("pdf", lambda, bc, side)?;
+    let raw = model.raw_scene("pdf", model.run_length(a.lambda.clone()), bc, side);
     let scene = flags::validate(raw)?;
     let t_flag = flags::flag_values(&scene, "--t", &a.t, Kind::Time)?;
     let x_flag = match &a.x {
@@ -269,24 +209,25 @@ fn predict_journaled(
     work: &stir::cost::WorkEstimate,
     dir: &std::path::Path,
 ) -> Result<Option<PdfPrediction>> {
-    let opts = super::run::journal_options(scene, a.quiet, a.resume, a.shard);
+    let quiet = a.exec.quiet;
+    let opts = super::run::journal_options(scene, quiet, &a.journal);
     stir::ops::pdf_header(scene, cfg, &opts)?;
-    let mut out = OutputSet::open_with(dir, a.overwrite)?;
-    super::announce(work, cfg.exec.threads, a.quiet || a.csv);
+    let mut out = OutputSet::open_with(dir, a.folder.overwrite)?;
+    super::announce(work, cfg.exec.threads, quiet || a.csv);
     super::run::catch_signals();
-    let label = super::run::shard_label("pdf", a.shard);
+    let label = super::run::shard_label("pdf", a.journal.shard);
     let units = stir::estimate::pdf::units(cfg);
-    let progress = Progress::new(&label, "groups", units, a.quiet);
+    let progress = Progress::new(&label, "groups", units, quiet);
     let file = (out.dir(), stir::ops::journal::JOURNAL_FILE);
     let run = stir::ops::run_pdf_journaled(scene, cfg, file, &opts, &progress)?;
     progress.finish();
-    super::run::report_journal(&run, "groups", a.quiet);
+    super::run::report_journal(&run, "groups", quiet);
     if run.interrupted {
         return Err(super::run::interrupted_estimate(dir).into());
     }
     let Some(p) = run.result else {
         super::run::commit_with_scene(out, scene)?;
-        if let Some(s) = a.shard {
+        if let Some(s) = a.journal.shard {
             println!(
                 "shard {s} of the prediction in {}: merge the shards' folders with `stir merge`",
                 dir.display()
@@ -320,16 +261,16 @@ pub fn rows(p: &PdfPrediction) -> Vec<PdfRow> {
 pub fn cmd_pdf(a: PdfArgs) -> Result<()> {
     let (scene, cfg) = config(&a)?;
     let work = stir::cost::estimate_pdf_predict(&cfg);
-    super::gate(&work, a.force, "command line")?;
-    let p = match &a.out {
+    super::gate(&work, a.exec.force, "command line")?;
+    let p = match a.folder.optional(&a.journal)? {
         Some(dir) => match predict_journaled(&a, &scene, &cfg, &work, dir)? {
             Some(p) => p,
             None => return Ok(()),
         },
         None => {
-            super::announce(&work, cfg.exec.threads, a.quiet || a.csv);
+            super::announce(&work, cfg.exec.threads, a.exec.quiet || a.csv);
             let groups = stir::estimate::pdf::units(&cfg);
-            let progress = Progress::new("pdf", "groups", groups, a.quiet);
+            let progress = Progress::new("pdf", "groups", groups, a.exec.quiet);
             let p = predict_with(&cfg, &progress)?;
             progress.finish();
             p

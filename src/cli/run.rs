@@ -11,7 +11,7 @@ use stir::output::{manifest, OutputSet};
 use stir::progress::Progress;
 use stir::scene::{self, Scene};
 
-use super::flags::{parse_count, rename};
+use super::flags::{rename, ExecArgs, FolderArgs, JournalArgs};
 
 /// The scene `stir run` uses when no file is given (also `scenarios/quickstart.toml`).
 const QUICKSTART: &str = include_str!("../../scenarios/quickstart.toml");
@@ -21,40 +21,12 @@ const QUICKSTART: &str = include_str!("../../scenarios/quickstart.toml");
 pub struct RunArgs {
     /// Scene file (TOML, schema v1). Without it, the embedded quickstart scene runs.
     scene: Option<PathBuf>,
-    /// Output directory (default: out/<scene name>).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Override the scene's seed.
-    #[arg(long, value_parser = parse_count, allow_hyphen_values = true)]
-    seed: Option<i64>,
-    /// Override the scene's thread count (0 = all cores).
-    #[arg(long, value_parser = parse_count, allow_hyphen_values = true)]
-    threads: Option<i64>,
-    /// No progress report and no work estimate on standard error.
-    #[arg(long)]
-    quiet: bool,
-    /// Start even when the estimated work or memory is beyond the limits (see `stir::cost`).
-    #[arg(long)]
-    force: bool,
-    /// Write into the output folder even when it holds files that no stir run wrote there
-    /// (outputs replace files of the same name; nothing else is touched).
-    #[arg(long)]
-    overwrite: bool,
-    /// Continue the run journaled in --out: skip the realizations and blocks already done (a
-    /// journal of another scene, seed, version or shard is refused). Without a journal, start
-    /// afresh.
-    #[arg(long)]
-    resume: bool,
-    /// Run only shard I of N (1 ≤ I ≤ N): the I-th of N contiguous ranges of each measure's
-    /// realizations or blocks (a relative-error target cannot be split); combine the shards'
-    /// folders with `stir merge`.
-    #[arg(long, value_parser = parse_shard)]
-    shard: Option<Shard>,
-}
-
-/// `--shard I/N`.
-pub fn parse_shard(text: &str) -> Result<Shard, String> {
-    Shard::parse(text).ok_or_else(|| format!("{text:?}: must be I/N with integers 1 ≤ I ≤ N"))
+    #[command(flatten)]
+    exec: ExecArgs,
+    #[command(flatten)]
+    folder: FolderArgs,
+    #[command(flatten)]
+    journal: JournalArgs,
 }
 
 pub use stir::error::Interrupted;
@@ -65,7 +37,10 @@ fn resume_command(a: &RunArgs, dir: &std::path::Path) -> String {
         .scene
         .as_ref()
         .map_or(String::new(), |p| format!("{} ", p.display()));
-    let shard = a.shard.map_or(String::new(), |s| format!(" --shard {s}"));
+    let shard = a
+        .journal
+        .shard
+        .map_or(String::new(), |s| format!(" --shard {s}"));
     format!("stir run {scene}--resume --out {}{shard}", dir.display())
 }
 
@@ -88,24 +63,19 @@ fn load(a: &RunArgs) -> Result<Scene> {
         None => scene::parse_str(QUICKSTART, EMBEDDED)?,
     };
     scene.settings =
-        scene::validate::override_run(scene.settings, a.seed, a.threads, "command line")
+        scene::validate::override_run(scene.settings, a.exec.seed, a.exec.threads, "command line")
             .map_err(rename)?;
     Ok(scene)
 }
 
 /// How a journaled run of `scene` (seed and threads resolved) runs.
-pub fn journal_options(
-    scene: &Scene,
-    quiet: bool,
-    resume: bool,
-    shard: Option<Shard>,
-) -> JournalOptions {
+pub fn journal_options(scene: &Scene, quiet: bool, journal: &JournalArgs) -> JournalOptions {
     JournalOptions {
         seed: scene.settings.seed,
         threads: scene.settings.threads,
         quiet,
-        resume,
-        shard,
+        resume: journal.resume,
+        shard: journal.shard,
     }
 }
 
@@ -155,12 +125,14 @@ pub fn commit_with_scene(mut out: OutputSet, scene: &Scene) -> Result<()> {
 /// its journal in the output folder and staged into one output set.
 pub fn cmd_run(a: RunArgs) -> Result<()> {
     let scene = load(&a)?;
+    let quiet = a.exec.quiet;
     let out_dir = a
+        .folder
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("out").join(&scene.name));
     let label = label(&a);
-    let opts = journal_options(&scene, a.quiet, a.resume, a.shard);
+    let opts = journal_options(&scene, quiet, &a.journal);
     let mut measures = stir::ops::measures_of(&scene, &opts).with_context(|| label.clone())?;
     if measures.is_empty() {
         writeln!(
@@ -170,11 +142,11 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
         )?;
         return Ok(());
     }
-    let work = stir::ops::work_of(&scene, &measures, a.shard);
-    super::gate(&work, a.force, &label)?;
+    let work = stir::ops::work_of(&scene, &measures, opts.shard);
+    super::gate(&work, a.exec.force, &label)?;
     // Checked, created and locked before any work.
-    let mut out = OutputSet::open_with(&out_dir, a.overwrite)?;
-    super::announce(&work, scene.settings.threads, a.quiet);
+    let mut out = OutputSet::open_with(&out_dir, a.folder.overwrite)?;
+    super::announce(&work, scene.settings.threads, quiet);
     let resume = resume_command(&a, &out_dir);
     let progress_label = shard_label(&scene.name, opts.shard);
     let stdout = std::io::stdout();
@@ -183,14 +155,14 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
         let (unit, total) = m.units();
         let progress = match m.own_progress() {
             true => Progress::hidden(),
-            false => Progress::new(&progress_label, unit, total, a.quiet),
+            false => Progress::new(&progress_label, unit, total, quiet),
         };
         let o = m.run(&scene, out.dir(), &opts, &progress)?;
         progress.finish();
         if let Some(why) = &o.dropped {
             eprintln!("stir: the journal's last record was dropped and is redone: {why}");
         }
-        if o.resumed > 0 && !a.quiet {
+        if o.resumed > 0 && !quiet {
             eprintln!(
                 "stir: resuming: {} {} from the journal {}",
                 o.resumed,

@@ -1,7 +1,6 @@
 //! `stir split`: the entrainment–reorientation split in open space.
 
 use std::io::Write;
-use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::Args;
@@ -13,7 +12,7 @@ use stir::scene::raw::{BcName, RawNearField, RawQuantity};
 
 use stir::measure::split_out::{split_csv, split_summary, SplitRow};
 
-use super::flags::{self, FlagError, ModelArgs};
+use super::flags::{self, FlagError, FolderArgs, JournalArgs, ModelArgs};
 
 /// `stir split`.
 #[derive(Args)]
@@ -44,27 +43,10 @@ pub struct SplitArgs {
     /// Print one CSV row (with header) instead of a summary.
     #[arg(long)]
     csv: bool,
-    /// No progress report and no work estimate on standard error.
-    #[arg(long)]
-    quiet: bool,
-    /// Start even when the estimated work is beyond the limits (see `stir::cost`).
-    #[arg(long)]
-    force: bool,
-    /// Output directory: split.csv, scene.toml and a journal of the blocks (for --resume,
-    /// --shard and `stir merge`).
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Write into the output folder even when it holds files that no stir run wrote there
-    /// (outputs replace files of the same name; nothing else is touched).
-    #[arg(long, requires = "out")]
-    overwrite: bool,
-    /// Continue the split journaled in --out (a journal of another split is refused).
-    #[arg(long, requires = "out")]
-    resume: bool,
-    /// Run only shard I of N of the blocks (needs --samples: a --rel-error target cannot be
-    /// split); combine the shards' folders with `stir merge`.
-    #[arg(long, requires = "out", value_parser = super::run::parse_shard)]
-    shard: Option<stir::ops::Shard>,
+    #[command(flatten)]
+    folder: FolderArgs,
+    #[command(flatten)]
+    journal: JournalArgs,
 }
 
 /// The capture weights of the flags (the defaults for `cfg`'s point where not given).
@@ -114,7 +96,7 @@ fn unused_flags(m: &ModelArgs) -> Result<(), FlagError> {
     let unused = [
         (
             "--exclusion",
-            show(&m.exclusion),
+            show(&m.swimmer.exclusion),
             "stir split does not use it: the near field \
           (--near-radius) replaces the exclusion",
         ),
@@ -145,15 +127,12 @@ fn unused_flags(m: &ModelArgs) -> Result<(), FlagError> {
 
 /// `stir split`.
 pub fn cmd_split(a: SplitArgs) -> Result<()> {
-    let lambda = match (&a.lambda, &a.model.preset) {
-        (Some(l), _) => Some(l.clone()),
-        (None, Some(_)) => None,
-        (None, None) => Some(100.0.into()),
-    };
     unused_flags(&a.model)?;
-    let mut raw = a
-        .model
-        .raw_scene("split", lambda, BcName::Unbounded, None)?;
+    let model = a.model.options()?;
+    let dir = a.folder.optional(&a.journal)?;
+    let (quiet, shard) = (a.model.exec.quiet, a.journal.shard);
+    let lambda = model.run_length(a.lambda.clone());
+    let mut raw = model.raw_scene("split", lambda, BcName::Unbounded, None);
     raw.effects.far_field = Some(Default::default());
     raw.effects.near_field = Some(RawNearField {
         radius: a.near_radius.clone(),
@@ -163,24 +142,24 @@ pub fn cmd_split(a: SplitArgs) -> Result<()> {
     let mut cfg = SplitConfig::from_scene(&scene);
     cfg.capture = capture_flags(&a, &cfg)?;
     let work = stir::cost::estimate_split(&cfg, 1);
-    super::gate(&work, a.force, "command line")?;
+    super::gate(&work, a.model.exec.force, "command line")?;
     let progress = |label: &str| {
         let blocks = stir::cost::stop_blocks(&cfg.stop);
-        Progress::new(label, "blocks", blocks, a.quiet)
+        Progress::new(label, "blocks", blocks, quiet)
     };
-    let r = match &a.out {
+    let r = match dir {
         Some(dir) => {
-            let opts = super::run::journal_options(&scene, a.quiet, a.resume, a.shard);
+            let opts = super::run::journal_options(&scene, quiet, &a.journal);
             let configs = [cfg.clone()];
             stir::ops::split_header(&scene, &configs, &opts)?;
-            let mut out = OutputSet::open_with(dir, a.overwrite)?;
-            super::announce(&work, cfg.exec.threads, a.quiet);
+            let mut out = OutputSet::open_with(dir, a.folder.overwrite)?;
+            super::announce(&work, cfg.exec.threads, quiet);
             super::run::catch_signals();
-            let p = progress(&super::run::shard_label("split", a.shard));
+            let p = progress(&super::run::shard_label("split", shard));
             let file = (out.dir(), stir::ops::journal::JOURNAL_FILE);
             let run = stir::ops::run_split_journaled(&scene, &configs, file, &opts, &p)?;
             p.finish();
-            super::run::report_journal(&run, "blocks", a.quiet);
+            super::run::report_journal(&run, "blocks", quiet);
             if run.interrupted {
                 return Err(super::run::interrupted_estimate(dir).into());
             }
@@ -197,7 +176,7 @@ pub fn cmd_split(a: SplitArgs) -> Result<()> {
             r
         }
         None => {
-            super::announce(&work, cfg.exec.threads, a.quiet);
+            super::announce(&work, cfg.exec.threads, quiet);
             let p = progress("split");
             let d = stir::driver::Driver::new(cfg.exec.threads)?.progress(&p);
             d.expect(stir::cost::stop_blocks(&cfg.stop));
@@ -222,8 +201,8 @@ pub fn cmd_split(a: SplitArgs) -> Result<()> {
             }
         }
     }
-    if let Some(dir) = &a.out {
-        if let Some(s) = a.shard {
+    if let Some(dir) = dir {
+        if let Some(s) = shard {
             writeln!(out, "shard {s}: merge the shards with `stir merge`")?;
         }
         if !a.csv {

@@ -4,6 +4,7 @@
 //! the value and the allowed range ([`SceneError`]).
 
 pub mod error;
+pub mod options;
 pub mod parse;
 pub mod presets;
 pub mod raw;

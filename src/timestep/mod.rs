@@ -47,8 +47,6 @@
 //! to its channel; the total is their sum in channel order. After a step, effects with bodies
 //! move the tracers left inside one ([`StepEffect::constrain`]); the move is that effect's.
 
-pub mod compare;
-
 use nalgebra::Vector3;
 
 use crate::domain::Cube;

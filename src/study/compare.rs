@@ -38,6 +38,19 @@ pub struct CostRow {
 }
 
 impl CostRow {
+    /// The row of `method` at `budget`: estimate `d` (length²/time) in `wall_s` seconds, its
+    /// bias not yet set.
+    pub fn new(method: &str, budget: u64, d: Estimate, wall_s: f64) -> CostRow {
+        CostRow {
+            method: method.to_string(),
+            budget,
+            estimate: d.value,
+            stderr: d.stderr,
+            bias: 0.0,
+            wall_s,
+        }
+    }
+
     /// `√(stderr² + bias²)` (length²/time).
     pub fn error(&self) -> f64 {
         self.stderr.hypot(self.bias)
