@@ -148,6 +148,20 @@ fn bad_split_capture_flags_fail_with_the_flag_named() {
     assert_flag_refusals(&["split", "--beta", "2", "--samples", "10"], cases);
 }
 
+/// The folder and journal flags, declared once for every command, need `--out` where the
+/// folder is optional (`drr`, `split`, `pdf` only print without one): each is refused by name.
+#[test]
+fn folder_flags_without_out_are_refused() {
+    for prefix in [&["drr"][..], &["split"], &["pdf", "--t", "10"]] {
+        let cases: &[(&[&str], &[&str])] = &[
+            (&["--resume"], &["--resume needs --out"]),
+            (&["--shard", "1/2"], &["--shard needs --out"]),
+            (&["--overwrite"], &["--overwrite needs --out"]),
+        ];
+        assert_flag_refusals(prefix, cases);
+    }
+}
+
 /// Each case (`prefix` then its flags) exits with code 2 before any work: one clean
 /// `error: ` line holding every expected fragment, nothing on stdout. All failures are
 /// reported together.
