@@ -1349,7 +1349,7 @@ fn run_msd(
         &tracker,
         cb,
         &|| stop.store(true, Ordering::Relaxed),
-        || stir::engine::run_supervised(scene, &spec, &sup, on_done),
+        || stir::engine::run_supervised(scene, &spec, &sup, &stir::driver::Silent, on_done),
     )?
     .map_err(|e| SceneError::new_err(e.to_string()))?;
     let per = run.done.into_iter().map(|(s, _)| s).collect();

@@ -153,10 +153,7 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
     let mut interrupted = None;
     for m in measures.iter_mut() {
         let (unit, total) = m.units();
-        let progress = match m.own_progress() {
-            true => Progress::hidden(),
-            false => Progress::new(&progress_label, unit, total, quiet),
-        };
+        let progress = Progress::new(&progress_label, unit, total, quiet);
         let o = m.run(&scene, out.dir(), &opts, &progress)?;
         progress.finish();
         if let Some(why) = &o.dropped {
@@ -166,9 +163,11 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
             eprintln!(
                 "stir: resuming: {} {} from the journal {}",
                 o.resumed,
-                match m.own_progress() {
-                    true => unit.to_string(),
-                    false => format!("{} {unit}", m.table()),
+                // Blocks are named by their table (a scene may have several measures of
+                // blocks); realizations are the engine's alone.
+                match unit {
+                    "realizations" => unit.to_string(),
+                    _ => format!("{} {unit}", m.table()),
                 },
                 out.dir().join(m.journal_file()).display()
             );

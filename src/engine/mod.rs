@@ -33,7 +33,7 @@ pub use crate::measure::{Counters, RealizationSums};
 pub use crate::world::{EngineError, Plan, MAX_PAIRS};
 pub use event_loop::EventLoop;
 
-use crate::driver::Driver;
+use crate::driver::{Driver, Progress};
 use crate::measure::ObserverSet;
 use crate::scene::{MsdMethod, Scene};
 use crate::world::{EffectRegistry, TimeLoop};
@@ -97,7 +97,10 @@ pub fn run_msd_with(
         range: 0..r,
     };
     let sup = Supervisor::new(&scene.name);
-    let run = run_supervised_with(scene, registry, &spec, &sup, |_, _| Ok::<(), ()>(()))?;
+    // A bar on a terminal, a line a minute otherwise (crate::progress).
+    let bar = crate::progress::Progress::new(&sup.label, "realizations", r, quiet);
+    let run = run_supervised_with(scene, registry, &spec, &sup, &bar, |_, _| Ok::<(), ()>(()))?;
+    bar.finish();
     let per = run.done.into_iter().map(|(s, _)| s).collect();
     Ok(MsdResult::assemble(run.meta, per))
 }
@@ -109,7 +112,14 @@ pub fn run_realizations(
     spec: &RunRange,
 ) -> Result<(ResultMeta, Vec<RealizationSums>), EngineError> {
     let sup = Supervisor::new(&scene.name);
-    let run = run_supervised(scene, spec, &sup, |_, _| Ok::<(), ()>(()))?;
+    let bar = crate::progress::Progress::new(
+        &sup.label,
+        "realizations",
+        spec.range.end.saturating_sub(spec.range.start),
+        spec.quiet,
+    );
+    let run = run_supervised(scene, spec, &sup, &bar, |_, _| Ok::<(), ()>(()))?;
+    bar.finish();
     Ok((run.meta, run.done.into_iter().map(|(s, _)| s).collect()))
 }
 
@@ -148,7 +158,8 @@ pub struct Supervised<E> {
     pub failure: Option<E>,
 }
 
-/// Run the realizations of `spec.range` not in `sup.skip`, calling `on_done` with each one
+/// Run the realizations of `spec.range` not in `sup.skip`, reporting to `progress` (told how
+/// many are to do, and `sup.context`), calling `on_done` with each one
 /// completed and the seconds it took (on its worker thread, in completion order; an error
 /// stops the run: no realization starts after it). An interruption ([`crate::interrupt`])
 /// abandons the realizations in flight and starts no other; what was completed before it is
@@ -157,13 +168,21 @@ pub fn run_supervised<E, F>(
     scene: &Scene,
     spec: &RunRange,
     sup: &Supervisor,
+    progress: &dyn Progress,
     on_done: F,
 ) -> Result<Supervised<E>, EngineError>
 where
     E: Send,
     F: Fn(&RealizationSums, f64) -> Result<(), E> + Sync,
 {
-    run_supervised_with(scene, &EffectRegistry::builtin(), spec, sup, on_done)
+    run_supervised_with(
+        scene,
+        &EffectRegistry::builtin(),
+        spec,
+        sup,
+        progress,
+        on_done,
+    )
 }
 
 /// [`run_supervised`] with the effects of `registry`.
@@ -172,6 +191,7 @@ pub fn run_supervised_with<E, F>(
     registry: &EffectRegistry,
     spec: &RunRange,
     sup: &Supervisor,
+    progress: &dyn Progress,
     on_done: F,
 ) -> Result<Supervised<E>, EngineError>
 where
@@ -182,10 +202,9 @@ where
     let (a, b) = (spec.range.start, spec.range.end);
 
     let todo = (a..b).filter(|r| !sup.skip.contains(r)).count() as u64;
-    // A bar on a terminal, a line a minute otherwise (crate::progress).
-    let bar = crate::progress::Progress::new(&sup.label, "realizations", todo, spec.quiet);
+    progress.expect(todo);
     if !sup.context.is_empty() {
-        bar.set_context(sup.context.clone());
+        progress.context(sup.context.clone());
     }
     let failure = std::sync::Mutex::new(None);
     // An error of `on_done` halts the driver: no realization starts after it.
@@ -205,7 +224,7 @@ where
         })?
         .skip(sup.skip.clone())
         .record(&record)
-        .progress(&bar);
+        .progress(progress);
     let start = Instant::now();
     let observers = ObserverSet::from_scene(scene);
     let per = driver.run(a..b, |r| {
@@ -214,7 +233,6 @@ where
         (!crate::interrupt::requested()).then_some(out)
     });
     drop(driver);
-    bar.finish();
     let done: Vec<(RealizationSums, f64)> = per.into_iter().map(|r| (r.sums, r.seconds)).collect();
     let interrupted = crate::interrupt::requested() && (done.len() as u64) < todo;
     let wall = start.elapsed().as_secs_f64();

@@ -58,11 +58,6 @@ pub trait Measure {
     fn stages_partial(&self) -> bool {
         false
     }
-    /// Whether it reports its progress itself (the engine's supervisor), so that the
-    /// `progress` given to [`Measure::run`] sees nothing.
-    fn own_progress(&self) -> bool {
-        false
-    }
     /// Run it with its journal in `dir` (which the caller holds locked), reporting to
     /// `progress`.
     fn run(
@@ -275,18 +270,14 @@ impl Measure for MsdRunMeasure {
     fn stages_partial(&self) -> bool {
         true
     }
-    fn own_progress(&self) -> bool {
-        true
-    }
     fn run(
         &mut self,
         scene: &Scene,
         dir: &Path,
         opts: &JournalOptions,
-        _: &dyn Progress,
+        progress: &dyn Progress,
     ) -> Result<Outcome, OpsError> {
-        // The engine reports its own progress (`crate::engine::Supervisor`), unless quiet.
-        let run = run_journaled(scene, dir, opts)?;
+        let run = run_journaled(scene, dir, opts, progress)?;
         let kept = Some((run.result.realizations, run.result.meta.planned));
         self.result = Some(run.result);
         Ok(Outcome {

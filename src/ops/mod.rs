@@ -196,11 +196,12 @@ pub(crate) fn header_for(
 }
 
 /// Run `scene`'s `[measure.msd]` with a journal in `dir` (which the caller holds locked, see
-/// `crate::output::OutputSet`): see the module docs.
+/// `crate::output::OutputSet`), reporting to `progress`: see the module docs.
 pub fn run_journaled(
     scene: &Scene,
     dir: &Path,
     opts: &JournalOptions,
+    progress: &dyn crate::driver::Progress,
 ) -> Result<JournaledRun, OpsError> {
     let head = header(scene, opts)?;
     let path = dir.join(JOURNAL_FILE);
@@ -226,7 +227,7 @@ pub fn run_journaled(
         quiet: opts.quiet,
         range: range.clone(),
     };
-    let run = engine::run_supervised(scene, &spec, &sup, |sums, seconds| {
+    let run = engine::run_supervised(scene, &spec, &sup, progress, |sums, seconds| {
         // The journal keeps the error for `finish`.
         if journal.record(sums.index, sums, seconds) {
             Ok(())
