@@ -61,6 +61,10 @@ use crate::kernel::near_field::{
 use crate::kernel::squirmer::Squirmer;
 use crate::swimmer::{RunLaw, SwimmerParams};
 
+/// The estimated rides' share of `D_total` below which [`CaptureWeights::default_for`] turns
+/// the capture components off (measured: `docs/split.md`, "Default weights").
+pub const MIN_RIDE_SHARE: f64 = 0.2;
+
 /// The capture components' weights in the split's proposal (fractions of all samples).
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CaptureWeights {
@@ -90,7 +94,10 @@ impl CaptureWeights {
     /// `R = 1.25 V_c ⟨s²⟩/(6 ⟨s⟩ a⁴)` (the rides' `V_c λ/6`, plus the quarter that the
     /// re-captures add) and `D_rr = (4π/3) β²`. The rule follows the least variance per unit of
     /// work measured over `|β| ∈ {1, 2, 3}`, `λ ∈ [3, 1000] a` and `w_c ∈ [0.05, 0.9]`
-    /// (`docs/split.md`); near the optimum the efficiency changes slowly with `w_c`.
+    /// (`docs/split.md`); near the optimum the efficiency changes slowly with `w_c`. Below
+    /// `r =` [`MIN_RIDE_SHARE`] the components are off: there the natural rate needs 1.5–6
+    /// times less work for the same error, because the capture densities integrate every
+    /// chain's close runs while the rides carry little of `D_total`.
     pub fn default_for(sw: &SwimmerParams, law: &RunLaw) -> CaptureWeights {
         let sq = Squirmer::new(sw);
         let Some(region) = ClosedRegion::new(&sq) else {
@@ -106,7 +113,7 @@ impl CaptureWeights {
         let rides = 1.25 * region.volume() * lambda / (6.0 * a.powi(4));
         let d_rr = 4.0 * std::f64::consts::PI / 3.0 * sw.beta * sw.beta;
         let r = rides / (rides + d_rr);
-        if !r.is_finite() {
+        if !r.is_finite() || r < MIN_RIDE_SHARE {
             return CaptureWeights::OFF;
         }
         CaptureWeights {
