@@ -146,9 +146,18 @@ pub fn stage_scan(
     let rows: Vec<DrrRow> = results.iter().map(|(c, r)| DrrRow::new(c, r)).collect();
     let csv = csv_of(&rows).map_err(io_error("format scan.csv", out.dir()))?;
     out.write("scan.csv", &csv)?;
-    // One series per (convention, box side): colour by convention, marker and dash by box, so
-    // the curves of different L stay visible where they coincide.
-    let mut groups: Vec<(&'static str, Option<f64>, Vec<crate::output::Point>)> = Vec::new();
+    let plot = scan_plot(sweep, results);
+    let svg = crate::output::ratio_svg(&plot).map_err(io_error("draw scan.svg", out.dir()))?;
+    out.write("scan.svg", svg.as_bytes())?;
+    Ok(())
+}
+
+/// One curve of `scan.svg`: a convention, a box side (`None`: open space) and its points.
+type ScanGroup = (&'static str, Option<f64>, Vec<crate::output::Point>);
+
+/// The points of a sweep grouped by (convention, box side), in the order first met.
+fn scan_groups(sweep: &Sweep, results: &[(DrrConfig, DrrResult)]) -> Vec<ScanGroup> {
+    let mut groups: Vec<ScanGroup> = Vec::new();
     for (c, r) in results {
         let m = &c.model;
         let key = (m.domain.boundary().name(), m.domain.side());
@@ -166,6 +175,28 @@ pub fn stage_scan(
             None => groups.push((key.0, key.1, vec![(x, r.ratio.value, e)])),
         }
     }
+    groups
+}
+
+/// Two curves coincide when they share at least one λ/L and agree within 3σ at each.
+fn coincide(a: &[crate::output::Point], b: &[crate::output::Point]) -> bool {
+    let mut shared = 0;
+    for p in a {
+        for q in b.iter().filter(|q| (q.0 - p.0).abs() <= 1e-9 * p.0.abs()) {
+            shared += 1;
+            if (p.1 - q.1).abs() > 3.0 * p.2.hypot(q.2) {
+                return false;
+            }
+        }
+    }
+    shared > 0
+}
+
+/// `scan.svg`: one series per (convention, box side), coloured by convention, with marker and
+/// dash by box so that the curves of different L stay visible where they coincide; the caption
+/// says whether they collapse onto one g(λ/L).
+fn scan_plot(sweep: &Sweep, results: &[(DrrConfig, DrrResult)]) -> crate::output::RatioPlot {
+    let groups = scan_groups(sweep, results);
     let mut bcs: Vec<&str> = Vec::new();
     let mut sides: Vec<f64> = Vec::new();
     for (bc, side, _) in &groups {
@@ -176,34 +207,13 @@ pub fn stage_scan(
             sides.push(l);
         }
     }
-    // Two curves coincide when they share at least one λ/L and agree within 3σ at each.
-    let coincide = |a: &[crate::output::Point], b: &[crate::output::Point]| {
-        let mut shared = 0;
-        for p in a {
-            for q in b.iter().filter(|q| (q.0 - p.0).abs() <= 1e-9 * p.0.abs()) {
-                shared += 1;
-                if (p.1 - q.1).abs() > 3.0 * p.2.hypot(q.2) {
-                    return false;
-                }
-            }
-        }
-        shared > 0
-    };
-    let several = sides.len() > 1;
-    let collapse = several
+    let collapse = sides.len() > 1
         && groups.iter().all(|(bc, _, pts)| {
             groups
                 .iter()
                 .filter(|g| g.0 == *bc)
                 .all(|g| coincide(pts, &g.2))
         });
-    let fmt_sides = |ls: &[f64]| {
-        let s: Vec<String> = ls.iter().map(|l| sig(*l, 6)).collect();
-        match s.split_last() {
-            Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
-            _ => s.join(""),
-        }
-    };
     let series = groups
         .iter()
         .map(|(bc, side, pts)| {
@@ -225,6 +235,31 @@ pub fn stage_scan(
             }
         })
         .collect();
+    let (title, x_label) = match sweep {
+        Sweep::Boxes { .. } if collapse => (
+            "D/D_bulk against λ/L (collapse)",
+            "λ/L (run length / box side)",
+        ),
+        Sweep::Boxes { .. } => ("D/D_bulk against λ/L", "λ/L (run length / box side)"),
+        Sweep::Unbounded { .. } => (
+            "I(a/λ)/I(0) = D/D_bulk in open space",
+            "λ/a (run length / swimmer radius)",
+        ),
+    };
+    crate::output::RatioPlot {
+        title: title.to_string(),
+        x_label: x_label.to_string(),
+        y_label: "D/D_bulk (tracer / bulk diffusivity)".to_string(),
+        log_x: true,
+        series,
+        hlines: vec![crate::output::HLine::d_bulk()],
+        caption: scan_caption(results, &sides, collapse),
+    }
+}
+
+/// The caption of `scan.svg`: the model, and whether the curves of the box sides `sides`
+/// collapse.
+fn scan_caption(results: &[(DrrConfig, DrrResult)], sides: &[f64], collapse: bool) -> Vec<String> {
     let mut caption = Vec::new();
     if let Some((c, _)) = results.first() {
         let m = &c.model;
@@ -239,6 +274,13 @@ pub fn stage_scan(
             m.tumble.label()
         ));
     }
+    let fmt_sides = |ls: &[f64]| {
+        let s: Vec<String> = ls.iter().map(|l| sig(*l, 6)).collect();
+        match s.split_last() {
+            Some((last, rest)) if !rest.is_empty() => format!("{} and {last}", rest.join(", ")),
+            _ => s.join(""),
+        }
+    };
     let exclusion = results
         .first()
         .is_some_and(|(c, _)| c.model.exclusion > 0.0);
@@ -247,13 +289,13 @@ pub fn stage_scan(
             "The curves of L = {} coincide within 3σ at every λ/L, for each convention: they \
              collapse onto one g(λ/L). Their markers (filled and open) are drawn over each other \
              and their lines lie on top of each other.",
-            fmt_sides(&sides)
+            fmt_sides(sides)
         ));
-    } else if several {
+    } else if sides.len() > 1 {
         caption.push(format!(
             "The curves of L = {} differ by more than 3σ at some λ/L: they do not collapse onto \
              one g(λ/L){}.",
-            fmt_sides(&sides),
+            fmt_sides(sides),
             if exclusion {
                 " (with ε > 0 the factor I(a/λ) depends on λ itself, not only on λ/L)"
             } else {
@@ -261,27 +303,5 @@ pub fn stage_scan(
             }
         ));
     }
-    let (title, x_label) = match sweep {
-        Sweep::Boxes { .. } if collapse => (
-            "D/D_bulk against λ/L (collapse)",
-            "λ/L (run length / box side)",
-        ),
-        Sweep::Boxes { .. } => ("D/D_bulk against λ/L", "λ/L (run length / box side)"),
-        Sweep::Unbounded { .. } => (
-            "I(a/λ)/I(0) = D/D_bulk in open space",
-            "λ/a (run length / swimmer radius)",
-        ),
-    };
-    let plot = crate::output::RatioPlot {
-        title: title.to_string(),
-        x_label: x_label.to_string(),
-        y_label: "D/D_bulk (tracer / bulk diffusivity)".to_string(),
-        log_x: true,
-        series,
-        hlines: vec![crate::output::HLine::d_bulk()],
-        caption,
-    };
-    let svg = crate::output::ratio_svg(&plot).map_err(io_error("draw scan.svg", out.dir()))?;
-    out.write("scan.svg", svg.as_bytes())?;
-    Ok(())
+    caption
 }
