@@ -47,6 +47,7 @@ fn scene(domain: Domain, n: u64, t: u64, lambda: f64, duration: f64, m: usize, r
             given: SuspensionKey::Swimmers,
         },
         tracers: t,
+        motion: stir::scene::TracerMotion::Advected,
         effects: Effects {
             far_field: Some(FarField { exclusion: 1.0 }),
             thermal: None,

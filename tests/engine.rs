@@ -47,6 +47,7 @@ fn scene(
             given: SuspensionKey::Swimmers,
         },
         tracers: t,
+        motion: stir::scene::TracerMotion::Advected,
         effects: Effects {
             far_field: eps.map(|exclusion| FarField { exclusion }),
             thermal: None,

@@ -38,6 +38,7 @@ fn minimal_scene_fills_every_default() {
             given: SuspensionKey::Density,
         },
         tracers: 1,
+        motion: TracerMotion::Advected,
         effects: Effects::default(),
         measures: Measures::default(),
         settings: RunSettings {

@@ -76,6 +76,7 @@ pub fn simulate(plan: &Plan, r: u64, observers: &ObserverSet) -> RealizationSums
     let cube = Cube::new(plan.side);
     let nt = plan.tracers;
     let periodic = plan.periodic();
+    let fixed = plan.fixed_tracers();
     let mut lab = draw_tracers(plan, &mut rng);
     let mut effects = Effects::new(plan, r);
     let names = plan.effect_names();
@@ -86,7 +87,7 @@ pub fn simulate(plan: &Plan, r: u64, observers: &ObserverSet) -> RealizationSums
         if plan.has_bodies() {
             outside_bodies(plan, r, &swimmer_lab, &mut lab);
         }
-        let pairs = Pairs::new(&swimmer_lab, &lab, periodic, cube, plan.simd);
+        let pairs = Pairs::new(&swimmer_lab, &lab, periodic, fixed, cube, plan.simd);
         Swimmers {
             pop,
             pairs,
@@ -94,7 +95,7 @@ pub fn simulate(plan: &Plan, r: u64, observers: &ObserverSet) -> RealizationSums
             radius: 0.0,
         }
     });
-    let mut tracers = Tracers::new(&lab, periodic, cube, channels, plan.simd);
+    let mut tracers = Tracers::new(&lab, periodic, fixed, cube, channels, plan.simd);
     let mut counters = Counters::with_names(plan.counters.iter().copied().chain(["events"]));
     let mut recording = observers.start(&names);
     let mut rep = ReportBuffers::new(nt, channels);

@@ -274,5 +274,9 @@ pub fn result_meta(scene: &Scene, plan: &Plan, spec: &RunRange, wall_s: f64) -> 
         shard: None,
         simd: plan.simd.name(),
         effects: plan.effect_names(),
+        motion: match scene.measures.msd.as_ref().map(|m| m.method) {
+            Some(MsdMethod::Timestep { .. }) => "moving",
+            _ => plan.motion.name(),
+        },
     }
 }

@@ -275,6 +275,9 @@ pub struct ResultMeta {
     pub simd: &'static str,
     /// The effects, in channel order.
     pub effects: Vec<&'static str>,
+    /// The tracer model: `[tracers] motion` of the event engine (`"advected"` or `"fixed"`),
+    /// `"moving"` for time stepping, whose tracers move continuously.
+    pub motion: &'static str,
 }
 
 /// Everything one `[measure.msd]` run produced.

@@ -28,12 +28,13 @@ impl MsdResult {
         };
         let _ = writeln!(
             s,
-            "stir run: {} — {} box L = {}, {} swimmers, {} tracers, {} realizations (seed {})",
+            "stir run: {} — {} box L = {}, {} swimmers, {} {} tracers, {} realizations (seed {})",
             self.meta.name,
             self.meta.boundary.name(),
             sig(self.meta.side, 6),
             self.meta.swimmers,
             self.meta.tracers,
+            self.meta.motion,
             self.realizations,
             self.meta.seed
         );
@@ -166,8 +167,9 @@ impl MsdResult {
     /// counters (the historical ones in their places, then the others by name), the wall time,
     /// the vector path, with two or more effects each effect's `d_<e>, d_<e>_stderr`, and last
     /// `status` (`complete`, or `partial` for an interrupted run), `realizations_planned` and
-    /// `shard` (`I/N` for `stir run --shard`, else empty) and `rare_events` (the note of
-    /// [`super::msd::RareEvents`], else empty).
+    /// `shard` (`I/N` for `stir run --shard`, else empty), `rare_events` (the note of
+    /// [`super::msd::RareEvents`], else empty) and `motion` (the tracer model,
+    /// [`super::msd::ResultMeta::motion`]).
     pub fn summary_csv(&self) -> io::Result<Vec<u8>> {
         let mut w = csv::Writer::from_writer(Vec::new());
         let f = self.fit.as_ref();
@@ -217,6 +219,7 @@ impl MsdResult {
             .as_ref()
             .map_or(String::new(), |r| r.text());
         cells.push(("rare_events".into(), rare));
+        cells.push(("motion".into(), self.meta.motion.into()));
         w.write_record(cells.iter().map(|c| c.0.as_str()))?;
         w.write_record(cells.iter().map(|c| c.1.as_str()))?;
         w.into_inner().map_err(|e| e.into_error())

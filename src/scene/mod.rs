@@ -34,6 +34,9 @@ pub struct Scene {
     pub suspension: Suspension,
     /// `[tracers] count` (default 1).
     pub tracers: u64,
+    /// `[tracers] motion` (default advected): what the event engine does with a tracer between
+    /// runs.
+    pub motion: TracerMotion,
     /// `[effects]`: only these are built and run.
     pub effects: Effects,
     /// `[measure.<name>]` tables.
@@ -44,6 +47,31 @@ pub struct Scene {
     /// with units (or by a preset). Every length and time above is then in swimmer units
     /// (`a = V = 1`); `None`: the scene's numbers are in its own units, as written.
     pub units: Option<crate::units::Scale>,
+}
+
+/// `[tracers] motion`: the event engine's tracer model between runs. During a run the far
+/// field holds the tracer at its run-start position in both models, and a close pass of the
+/// near field integrates a moving tracer in both; they differ in where the next run starts.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TracerMotion {
+    /// `"advected"`: when a run ends the tracer moves by its displacement, and every later
+    /// run acts on the moved tracer (the engine before `motion` existed, bit for bit).
+    #[default]
+    Advected,
+    /// `"fixed"`: every run acts on the tracer at its initial position for the whole
+    /// realization (the fast estimator's and `stir pdf`'s model); the displacements are still
+    /// summed and reported. The event engine only: time stepping moves tracers continuously.
+    Fixed,
+}
+
+impl TracerMotion {
+    /// The scene's word for it.
+    pub fn name(self) -> &'static str {
+        match self {
+            TracerMotion::Advected => "advected",
+            TracerMotion::Fixed => "fixed",
+        }
+    }
 }
 
 /// The swimmer suspension, resolved from exactly one of `swimmers`, `density`,

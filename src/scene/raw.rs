@@ -174,6 +174,9 @@ pub struct RawTracers {
     /// `count`: number of tracers, default 1.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub count: Option<i64>,
+    /// `motion`: `"advected"` (default) or `"fixed"`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub motion: Option<String>,
 }
 
 /// `[effects]`: each key present switches one effect on.

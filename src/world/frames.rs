@@ -7,7 +7,9 @@
 //!
 //! # Pairs
 //! Each run acts on each tracer as on a tracer held at its run-start position (the paper's
-//! approximation, applied per run); every (swimmer, tracer) pair stores only the swimmer's
+//! approximation, applied per run): with `motion = "advected"` that is where the earlier runs
+//! left it, with `motion = "fixed"` its initial position (the *frame position* a pair is
+//! relative to never moves; [`Tracers::apply`] then moves only the displacements). Every (swimmer, tracer) pair stores only the swimmer's
 //! position relative to the tracer at the start of the swimmer's current run, `p_ij`, in the
 //! tracer's cube (`N × T` vectors as three coordinate arrays, contiguous per swimmer). An
 //! effect computes a run's displacement from it when the run ends, and the pair is then
@@ -34,7 +36,8 @@ use crate::simd::{dispatch, Isa, Kernel, SimdPath};
 
 /// The tracers of one realization.
 pub struct Tracers {
-    /// Lab positions wrapped into the cube (periodic only; empty otherwise).
+    /// Frame positions wrapped into the cube, the points the pairs are relative to (periodic
+    /// only; empty otherwise): the lab positions (advected), or the initial ones (fixed).
     pub x: Vec<f64>,
     /// See `x`.
     pub y: Vec<f64>,
@@ -49,6 +52,7 @@ pub struct Tracers {
     /// Per effect (with two or more effects; empty otherwise): each effect's share of the
     /// displacement, `[x, y, z]` (length).
     pub channels: Vec<[Vec<f64>; 3]>,
+    /// Whether the lab positions `x, y, z` follow the displacements (periodic and advected).
     periodic: bool,
     cube: Cube,
     path: SimdPath,
@@ -57,9 +61,11 @@ pub struct Tracers {
 impl Tracers {
     /// Tracers at lab positions `lab` (periodic: kept, wrapped; antipodal: only their frames
     /// matter), with `channels` per-effect channels (0 when there is at most one effect).
+    /// With `fixed`, the positions stay at `lab` and only the displacements move.
     pub fn new(
         lab: &[Vector3<f64>],
         periodic: bool,
+        fixed: bool,
         cube: Cube,
         channels: usize,
         path: SimdPath,
@@ -82,7 +88,7 @@ impl Tracers {
             channels: (0..channels)
                 .map(|_| [vec![0.0; nt], vec![0.0; nt], vec![0.0; nt]])
                 .collect(),
-            periodic,
+            periodic: periodic && !fixed,
             cube,
             path,
         }
@@ -105,8 +111,8 @@ impl Tracers {
     }
 
     /// Move every tracer by effect `effect`'s displacement `d`: its total displacement, its
-    /// effect channel (when channels are kept) and, in a periodic box, its wrapped lab
-    /// position.
+    /// effect channel (when channels are kept) and, in a periodic box with advected tracers,
+    /// its wrapped lab position.
     pub fn apply(&mut self, d: Displacement, effect: usize) {
         let (d, scale) = match d {
             Displacement::None => return,
@@ -219,17 +225,21 @@ pub struct Pairs {
     stamp: Vec<Vector3<f64>>,
     tracers: usize,
     periodic: bool,
+    /// `motion = "fixed"`: a pair never follows its tracer's displacement.
+    fixed: bool,
     cube: Cube,
     path: SimdPath,
 }
 
 impl Pairs {
     /// The pairs of swimmers at lab positions `swimmers` and tracers at `tracers`: minimum
-    /// images of the differences.
+    /// images of the differences. With `fixed`, the pairs of every later run are relative to
+    /// these tracer positions (periodic: the tracers' frame positions, which then stay put).
     pub fn new(
         swimmers: &[Vector3<f64>],
         tracers: &[Vector3<f64>],
         periodic: bool,
+        fixed: bool,
         cube: Cube,
         path: SimdPath,
     ) -> Pairs {
@@ -256,6 +266,7 @@ impl Pairs {
             },
             tracers: nt,
             periodic,
+            fixed,
             cube,
             path,
         }
@@ -336,7 +347,7 @@ impl Pairs {
     }
 
     /// Antipodal: each pair's end of the ended run `(k_old, s_old)`, brought up to date with
-    /// its tracer's displacement ([`sync`]).
+    /// its tracer's displacement ([`sync`]; fixed tracers: not moved).
     #[inline(always)]
     fn restart_antipodal(
         &mut self,
@@ -364,7 +375,11 @@ impl Pairs {
             } else {
                 domain.run_end(&q, k_old, s_old)
             };
-            let p = sync(&end, &mut stamp[i], &tr.u(i), domain, cube);
+            let p = if self.fixed {
+                end
+            } else {
+                sync(&end, &mut stamp[i], &tr.u(i), domain, cube)
+            };
             rx[i] = p.x;
             ry[i] = p.y;
             rz[i] = p.z;

@@ -33,7 +33,7 @@ pub use population::Population;
 
 use crate::domain::{Boundary, Domain};
 use crate::measure::{ObserverSet, RealizationSums};
-use crate::scene::Scene;
+use crate::scene::{Scene, TracerMotion};
 use crate::simd::SimdPath;
 use crate::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
 
@@ -72,6 +72,8 @@ pub struct Plan {
     pub swimmers: usize,
     /// Tracers per box `T`.
     pub tracers: usize,
+    /// `[tracers] motion`: whether runs act on the moved tracer or on its initial position.
+    pub motion: TracerMotion,
     /// The effects that are on, with their settings, in channel order.
     pub effects: Vec<Arc<dyn EffectSpec>>,
     /// Every counter of the registry the effects came from (all are reported, 0 for an effect
@@ -138,12 +140,18 @@ impl Plan {
             tumble: scene.tumble,
             swimmers: swimmers as usize,
             tracers: scene.tracers as usize,
+            motion: scene.motion,
             effects,
             counters: registry.counter_names(),
             times: crate::measure::output_times(msd),
             seed,
             simd: SimdPath::detect(),
         })
+    }
+
+    /// Whether every run acts on the tracers' initial positions (`motion = "fixed"`).
+    pub fn fixed_tracers(&self) -> bool {
+        self.motion == TracerMotion::Fixed
     }
 
     /// Whether the box is periodic (else antipodal).

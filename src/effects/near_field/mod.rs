@@ -223,6 +223,9 @@ pub struct NearField {
     m_total: f64,
     m_build: f64,
     m_start: Vec<f64>,
+    /// `motion = "fixed"`: the tracers' frame positions never move, so the tree never goes
+    /// stale and `M` stays 0.
+    fixed: bool,
     /// Scratch: one pair's pieces.
     pieces: Vec<Piece>,
     /// The displacement of the last run end, sparse.
@@ -251,14 +254,16 @@ impl NearField {
             speed: plan.speed,
             prox: Proximity::new(plan.domain, plan.side, plan.tracers, plan.simd),
             tree: None,
-            // The tree needs one lab frame (periodic) and tracers that only this effect moves;
-            // it pays from `TREE_MIN_TRACERS` on (`benches/near_field.rs`, proximity group).
+            // The tree needs one lab frame (periodic) and tracers that only this effect moves
+            // (fixed tracers: none moves the positions in the tree); it pays from
+            // `TREE_MIN_TRACERS` on (`benches/near_field.rs`, proximity group).
             use_tree: plan.periodic()
-                && !plan.others_move_tracers(index)
+                && (plan.fixed_tracers() || !plan.others_move_tracers(index))
                 && search_by_tree(plan.tracers),
             m_total: 0.0,
             m_build: 0.0,
             m_start: vec![0.0; plan.swimmers],
+            fixed: plan.fixed_tracers(),
             pieces: Vec::new(),
             idx: Vec::new(),
             d: Vec::new(),
@@ -382,7 +387,7 @@ impl Effect for NearField {
             _ => self.run_pairs(pop, pairs, j, s, s),
         }
         self.near_pairs += self.idx.len() as u64;
-        if self.use_tree {
+        if self.use_tree && !self.fixed {
             self.m_total += self.d.iter().map(|d| d.norm()).sum::<f64>();
             self.m_start[j] = self.m_total;
         }

@@ -125,6 +125,10 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
     let explicit_times = raw.measure.msd.as_ref().is_some_and(|m| m.times.is_some());
     let drr = measures::drr(&c, raw.measure.drr, &effects)?;
     let msd = measures::msd(&c, raw.measure.msd, side, domain.boundary())?;
+    let timestep = msd
+        .as_ref()
+        .is_some_and(|m| matches!(m.method, MsdMethod::Timestep { .. }));
+    let motion = space::motion(&c, raw.tracers.motion.as_deref(), timestep)?;
     let scan = match raw.measure.scan {
         None => None,
         Some(m) => Some(c.scan(m, drr.is_some(), radius)?),
@@ -153,6 +157,7 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
         domain,
         suspension,
         tracers,
+        motion,
         effects,
         measures: Measures {
             drr,
@@ -231,6 +236,7 @@ pub fn unvalidate(scene: &Scene) -> RawScene {
         suspension: space::raw_suspension(&scene.suspension, scene.swimmer.radius),
         tracers: RawTracers {
             count: Some(scene.tracers as i64),
+            motion: Some(scene.motion.name().to_string()),
         },
         effects: effects::raw(&scene.effects),
         measure: measures::raw(&scene.measures),

@@ -7,7 +7,7 @@ use super::{
 use crate::domain::{Boundary, Domain};
 use crate::scene::error::{Num, SceneError};
 use crate::scene::raw::{BcName, RawDomain, RawQuantity, RawSuspension};
-use crate::scene::{Suspension, SuspensionKey};
+use crate::scene::{Suspension, SuspensionKey, TracerMotion};
 use crate::units::Kind;
 
 /// `[domain]` → the domain and its side (`None` when unbounded).
@@ -193,6 +193,31 @@ fn count_in_box(c: &Ctx, key: &str, n: f64, l: f64) -> Result<u64, SceneError> {
 /// `[tracers] count` (default 1).
 pub(super) fn tracers(c: &Ctx, count: Option<i64>) -> Result<u64, SceneError> {
     Ok(c.int("tracers.count", count.unwrap_or(1), 0, MAX_TRACERS as i64)? as u64)
+}
+
+/// `[tracers] motion` (default `"advected"`); `"fixed"` is refused with time stepping, whose
+/// tracers move continuously (`timestep`: the scene's `[measure.msd] method` is time stepping).
+pub(super) fn motion(
+    c: &Ctx,
+    motion: Option<&str>,
+    timestep: bool,
+) -> Result<TracerMotion, SceneError> {
+    let key = "tracers.motion";
+    match motion {
+        None | Some("advected") => Ok(TracerMotion::Advected),
+        Some("fixed") if timestep => Err(c.value(
+            key,
+            "\"fixed\"".into(),
+            "is the event engine's model; time stepping (measure.msd.method = \"timestep\") \
+             moves tracers continuously: use \"advected\" or method = \"events\"",
+        )),
+        Some("fixed") => Ok(TracerMotion::Fixed),
+        Some(other) => Err(c.value(
+            key,
+            format!("{other:?}"),
+            "must be \"advected\" or \"fixed\"",
+        )),
+    }
 }
 
 /// The inverse of [`domain`].
