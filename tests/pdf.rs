@@ -449,6 +449,7 @@ fn the_range_is_1e_minus_9_to_1e6_radii_and_nothing_is_dropped() {
         indices: vec![0],
         times: vec![1.0],
         quantization: q,
+        exceed: Vec::new(),
     };
     let a = 2.0;
     // x: one value per case; y and z: zeros; the magnitude follows x.

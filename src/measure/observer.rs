@@ -205,7 +205,8 @@ impl ObserverSet {
         let mut set = ObserverSet::empty();
         set.push(Arc::new(super::msd::MsdSpec { times: times.len() }));
         if let Some(p) = &scene.measures.pdf {
-            let plan = super::pdf::PdfPlan::new(&p.times, &times, scene.swimmer.radius);
+            let exceed = p.exceed.as_deref().unwrap_or(&[]);
+            let plan = super::pdf::PdfPlan::new(&p.times, &times, scene.swimmer.radius, exceed);
             set.push(Arc::new(super::pdf::PdfSpec { plan }));
         }
         set

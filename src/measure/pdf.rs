@@ -18,6 +18,13 @@
 //!   produce), are counted in [`Bins::above`], never dropped: they count in every total and in
 //!   every exceedance, and are reported in a row of their own in `pdf.csv`.
 //!
+//! # Exact exceedances
+//! The thresholds `[measure.pdf] exceed` are known before the run, so the observer also counts,
+//! per output time and threshold `x`, the values `|Δ_x|, |Δ_y|, |Δ_z| > x` and `|Δ| > x`
+//! exactly ([`PdfSums::exact`]), not at a bin edge. Non-finite values count above every
+//! threshold, as they count in [`Bins::above`]. The histogram still gives the densities and the
+//! default grid of thresholds.
+//!
 //! # Storage
 //! While a realization runs, the observer holds two dense histograms (7296 counters, 58 kB each),
 //! reset after every output time. What it leaves in the realization's sums ([`PdfSums`]) is
@@ -159,6 +166,14 @@ pub struct PdfSums {
     pub x: Vec<Bins>,
     /// Per observed time: `|Δ|` of every tracer (T values).
     pub r: Vec<Bins>,
+    /// The thresholds of the exact exceedances (length), ascending: `[measure.pdf] exceed`,
+    /// empty without it.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub thresholds: Vec<f64>,
+    /// Per observed time, per threshold `x`: `[values of |Δ_x|, |Δ_y|, |Δ_z| above x, values
+    /// of |Δ| above x]` (strictly above; empty without thresholds).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub exact: Vec<Vec<[u64; 2]>>,
 }
 
 impl Sums for PdfSums {
@@ -208,8 +223,18 @@ impl PdfSums {
     /// Add `o`'s counts, time by time (exact). Refused unless both observed the same times
     /// with the same quantization.
     pub fn merge(&mut self, o: &PdfSums) -> Result<(), MergeMismatch> {
-        if self.quantization != o.quantization || self.indices != o.indices {
+        if self.quantization != o.quantization
+            || self.indices != o.indices
+            || self.thresholds != o.thresholds
+            || self.exact.len() != o.exact.len()
+        {
             return Err(MergeMismatch);
+        }
+        for (a, b) in self.exact.iter_mut().zip(&o.exact) {
+            for (a, b) in a.iter_mut().zip(b) {
+                a[0] += b[0];
+                a[1] += b[1];
+            }
         }
         for (a, b) in self.x.iter_mut().zip(&o.x) {
             a.merge(b);
@@ -230,13 +255,16 @@ pub struct PdfPlan {
     pub times: Vec<f64>,
     /// The binning.
     pub quantization: Quantization,
+    /// Thresholds of the exact exceedances (length), ascending; empty: none.
+    pub exceed: Vec<f64>,
 }
 
 impl PdfPlan {
     /// The plan for the pdf `times`, each one of the engine's output `engine_times` (matched
     /// to a relative 1e-9, as scene validation does; unmatched times are left out), for
-    /// swimmers of radius `radius`.
-    pub fn new(times: &[f64], engine_times: &[f64], radius: f64) -> PdfPlan {
+    /// swimmers of radius `radius`, counting exceedances exactly at the thresholds `exceed`
+    /// (length).
+    pub fn new(times: &[f64], engine_times: &[f64], radius: f64, exceed: &[f64]) -> PdfPlan {
         let mut indices: Vec<usize> = times
             .iter()
             .filter_map(|&w| {
@@ -251,6 +279,12 @@ impl PdfPlan {
             times: indices.iter().map(|&i| engine_times[i]).collect(),
             indices,
             quantization: Quantization::for_radius(radius),
+            exceed: {
+                let mut e = exceed.to_vec();
+                e.sort_by(f64::total_cmp);
+                e.dedup();
+                e
+            },
         }
     }
 }
@@ -342,7 +376,21 @@ pub struct PdfObserver {
     sums: PdfSums,
     cx: Counts,
     cr: Counts,
+    /// Scratch of the exact exceedances: `[x, r]` values with exactly `k` thresholds below
+    /// them, at index `k` (`thresholds + 1` entries).
+    above_k: Vec<[u64; 2]>,
     next: usize,
+}
+
+/// How many of `thresholds` (ascending) lie strictly below `d`: all of them for a non-finite
+/// `d`, which counts above every threshold.
+#[inline]
+fn thresholds_below(thresholds: &[f64], d: f64) -> usize {
+    if d.is_finite() {
+        thresholds.partition_point(|&x| x < d)
+    } else {
+        thresholds.len()
+    }
 }
 
 impl PdfObserver {
@@ -356,9 +404,12 @@ impl PdfObserver {
                 times: plan.times.clone(),
                 x: Vec::with_capacity(plan.indices.len()),
                 r: Vec::with_capacity(plan.indices.len()),
+                thresholds: plan.exceed.clone(),
+                exact: Vec::new(),
             },
             cx: Counts::new(),
             cr: Counts::new(),
+            above_k: vec![[0; 2]; plan.exceed.len() + 1],
             next: 0,
         }
     }
@@ -395,6 +446,27 @@ impl Observer for PdfObserver {
         }
         self.sums.x.push(self.cx.take(above_x));
         self.sums.r.push(self.cr.take(above_r));
+        let th = &self.sums.thresholds;
+        if th.is_empty() {
+            return;
+        }
+        self.above_k.iter_mut().for_each(|c| *c = [0; 2]);
+        for ((&x, &y), &z) in vx.iter().zip(vy).zip(vz) {
+            for v in [x, y, z] {
+                self.above_k[thresholds_below(th, v.abs())][0] += 1;
+            }
+            let r = (x * x + y * y + z * z).sqrt();
+            self.above_k[thresholds_below(th, r)][1] += 1;
+        }
+        // Threshold i is exceeded by the values with more than i thresholds below them.
+        let mut run = [0u64; 2];
+        let mut exact = vec![[0u64; 2]; th.len()];
+        for i in (0..th.len()).rev() {
+            run[0] += self.above_k[i + 1][0];
+            run[1] += self.above_k[i + 1][1];
+            exact[i] = run;
+        }
+        self.sums.exact.push(exact);
     }
 
     fn finish(self: Box<Self>) -> ObserverSums {

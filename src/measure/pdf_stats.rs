@@ -13,10 +13,11 @@
 //!   component are not log bins: `[0, q)` (the zero bin, `q` the quantum) and the values
 //!   beyond the recordable range (`lo` its bound, `hi` and the densities empty).
 //! - **Exceedances** (`exceedance.csv`): `P(|Δ_x| > x)` (axes pooled) and `P(|Δ| > x)` at
-//!   the thresholds `measure.pdf.exceed`, or by default at `DEFAULT_EXCEED_PER_DECADE` per
-//!   decade over the recorded range. Each threshold is moved to the nearest histogram bin
-//!   edge (a relative shift ≤ 0.39 %) and that edge is the `x` reported, at which the count
-//!   is exact.
+//!   the thresholds `measure.pdf.exceed`, counted exactly at each requested `x` by the
+//!   observer ([`super::pdf::PdfSums::exact`]) and reported as requested; or by default at
+//!   `DEFAULT_EXCEED_PER_DECADE` per decade over the recorded range, each moved to the
+//!   nearest histogram bin edge (a relative shift ≤ 0.39 %), the `x` reported, at which the
+//!   count is exact (`P(|Δ| ≥ x)` there).
 //! - **Tails** (`tails.csv`): per time, the tail exponent `α` of the density of `|Δ_x|`
 //!   ([`crate::tails::fit_tail`]: CSN with a KS-chosen `x_min`, the stability check, a
 //!   bootstrap over realizations, Vuong and goodness-of-fit tests), and the excess kurtosis of
@@ -62,7 +63,8 @@ pub struct PdfRow {
 pub struct ExceedRow {
     /// Output time (time).
     pub t: f64,
-    /// Threshold (length): the requested one moved to the nearest histogram bin edge.
+    /// Threshold (length): as requested (`[measure.pdf] exceed`), or on the default grid, a
+    /// histogram bin edge.
     pub x: f64,
     /// `P(|Δ_x| > x)`, the three axes pooled.
     pub p_x: Option<f64>,
@@ -251,8 +253,28 @@ impl PdfResult {
                 pdf.extend(density_rows(&edges, t, component, &groups));
             }
         }
-        let thresholds = thresholds(&edges, &sums, opts);
         let mut exceed = Vec::new();
+        if let Some(th) = exact_thresholds(&sums, opts) {
+            for (m, &t) in times.iter().enumerate() {
+                for (i, &x) in th.iter().enumerate() {
+                    let px = exact_exceedance(sums.iter().map(|s| (s.exact[m][i][0], &s.x[m])));
+                    let pr = exact_exceedance(sums.iter().map(|s| (s.exact[m][i][1], &s.r[m])));
+                    exceed.push(ExceedRow {
+                        t,
+                        x,
+                        p_x: px.0,
+                        p_x_stderr: px.1,
+                        p_r: pr.0,
+                        p_r_stderr: pr.1,
+                    });
+                }
+            }
+        }
+        let thresholds = if exceed.is_empty() {
+            thresholds(&edges, &sums, opts)
+        } else {
+            Vec::new()
+        };
         for (m, &t) in times.iter().enumerate() {
             for &e in &thresholds {
                 let px = exceedance(sums.iter().map(|s| &s.x[m]), e);
@@ -399,6 +421,39 @@ fn thresholds(e: &Edges, sums: &[&super::pdf::PdfSums], opts: &PdfOptions) -> Ve
     u.sort_unstable();
     u.dedup();
     u
+}
+
+/// The thresholds of the exact exceedances, when `[measure.pdf] exceed` gave them and every
+/// realization counted at them (sums of an older build count only in the histogram: then
+/// `None`, and the thresholds move to bin edges).
+fn exact_thresholds<'a>(sums: &[&'a super::pdf::PdfSums], opts: &PdfOptions) -> Option<&'a [f64]> {
+    let wanted = opts.exceed.as_ref()?;
+    let first = sums.first()?;
+    let ok = sums.iter().all(|s| {
+        s.thresholds.len() == wanted.len()
+            && s.thresholds.iter().zip(wanted).all(|(a, b)| a == b)
+            && s.exact.len() == s.times.len()
+            && s.exact.iter().all(|e| e.len() == wanted.len())
+    });
+    ok.then_some(&first.thresholds[..])
+}
+
+/// `P(value > x)` pooled over the groups `(count above x, the group's histogram)`, and its
+/// standard error between them.
+fn exact_exceedance<'a>(
+    groups: impl Iterator<Item = (u64, &'a Bins)>,
+) -> (Option<f64>, Option<f64>) {
+    let (mut c, mut n) = (0u64, 0u64);
+    let mut tl = Tally::default();
+    for (gc, g) in groups {
+        let gn = g.total();
+        if gn > 0 {
+            tl.push(gc as f64 / gn as f64);
+        }
+        c += gc;
+        n += gn;
+    }
+    ((n > 0).then(|| c as f64 / n as f64), se(&tl))
 }
 
 /// `P(value ≥ edge)` pooled over the groups, and its standard error between them.
