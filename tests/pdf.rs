@@ -530,3 +530,34 @@ fn pdf_keys_round_trip_through_the_resolved_scene() {
     let p = back.measures.pdf.unwrap();
     assert_eq!(p.times, s.measures.msd.as_ref().unwrap().times);
 }
+
+#[test]
+fn exact_exceedances_count_strictly_above_the_requested_thresholds() {
+    // Thresholds 1 and 2 (unsorted, duplicated: the plan sorts and dedups); values on, just
+    // above and just below them, where a bin edge (relative width up to 0.78 %) cannot tell.
+    let q = Quantization::for_radius(1.0);
+    let plan = PdfPlan::new(&[1.0], &[1.0], 1.0, &[2.0, 1.0, 2.0]);
+    assert_eq!(plan.exceed, vec![1.0, 2.0]);
+    let xs = [1.0, 1.0 + 1e-9, 1.0 - 1e-9, -2.0, 2.001, f64::INFINITY];
+    let zeros = vec![0.0; xs.len()];
+    let mut obs = Box::new(PdfObserver::new(&plan));
+    obs.observe(&Snapshot {
+        m: 0,
+        t: 1.0,
+        total: [&xs, &zeros, &zeros],
+        channels: &[],
+    });
+    let stored = obs.finish();
+    let p = PdfSums::decode(&stored).expect("pdf sums").into_owned();
+    assert_eq!(p.quantization, q);
+    assert_eq!(p.thresholds, vec![1.0, 2.0]);
+    // |Δx| > 1: 1 + 1e-9, 2, 2.001, inf; > 2: 2.001, inf. |Δ| is |x| here (y = z = 0).
+    assert_eq!(p.exact, vec![vec![[4, 4], [2, 2]]]);
+    // Two realizations merge by adding, and sums of other thresholds are refused.
+    let mut two = p.clone();
+    two.merge(&p).expect("the same plan");
+    assert_eq!(two.exact, vec![vec![[8, 8], [4, 4]]]);
+    let mut other = p.clone();
+    other.thresholds = vec![1.0, 3.0];
+    assert!(two.merge(&other).is_err());
+}
