@@ -6,10 +6,15 @@
 //! `p_ij` is the swimmer's position relative to the tracer **at the start of the run** (the
 //! loop's [`crate::world::Pairs`]) and the tracer is held there for the whole run. The
 //! displacement (one kernel call or one fold, which also decides the exclusion) is computed
-//! from `p_ij` and applied when the run ends. Displacements of different runs add. This is
-//! exactly the integrand of the fast estimator (a uniform start relative to a fixed tracer,
-//! exclusion decided on the same path), so the two agree for any density, not only in the
-//! dilute limit.
+//! from `p_ij` and applied when the run ends. Displacements of different runs add. One run's
+//! displacement is exactly the integrand of the fast estimator (a uniform start relative to a
+//! fixed tracer, exclusion decided on the same path). Whether the whole realization is the
+//! estimator's model depends on `[tracers] motion`: with `"fixed"` every run starts relative
+//! to the tracer's initial position, as in the estimator, and the two agree for any density
+//! (`tests/models.rs`); with `"advected"` (the default) the next run starts relative to the
+//! moved tracer, which differs from it by an amount that grows with β (in the dense box of
+//! `docs/models.md`, MSD about 0.5% apart at β = 0.2 and 2% at β = 2), and agrees with it only
+//! as β → 0 or in dilute boxes.
 //!
 //! Two tempting shortcuts break that agreement, and were measured to (in a periodic box
 //! `L = 100`, `N = 2000`, `λ = 5`, `ε = a`, where the fast estimator gives `D/D_bulk = 0.633`):
