@@ -10,7 +10,9 @@
 //!   and runs in both loops) the difference of the two models is resolved: it is positive and
 //!   grows with β (time stepping also moves the tracer during the run).
 //! - **Near field**: the engine's near field (a moving-tracer integration of each close pass)
-//!   against time stepping in the full squirmer field, neutral squirmers, paired.
+//!   against time stepping in the full squirmer field, neutral squirmers in a dilute box,
+//!   paired: MSD(t) within 4σ of a paired error of 0.2–0.5%. (In dense boxes, where close
+//!   passes overlap, the engine is above time stepping: `docs/models.md`.)
 //!
 //! Scenes, sizes and tolerances: `tests/data/models.toml`.
 
