@@ -294,3 +294,48 @@ fn near_field_engine_against_time_stepping_paired() {
         assert!((d / sd).abs() < k, "t = {t}: {:.2}σ", d / sd);
     }
 }
+
+#[test]
+fn fixed_tracers_agree_with_stir_drr_in_the_antipodal_convention() {
+    let s = scene("antipodal");
+    assert_eq!(s.motion, TracerMotion::Fixed);
+    let fixed = run_msd(&s, s.settings.seed, 0, true).expect("engine runs");
+    let mut adv = s.clone();
+    adv.motion = TracerMotion::Advected;
+    let advected = run_msd(&adv, s.settings.seed, 0, true).expect("engine runs");
+    let drr = estimate_drr(&DrrConfig::new(
+        Model::from_scene(&s),
+        DrrStop::Samples(num("antipodal", "drr_samples") as u64),
+        ChainLength::Auto,
+        Exec {
+            seed: num("antipodal", "drr_seed") as u64,
+            threads: 0,
+        },
+    ))
+    .expect("stir drr");
+    let (rf, sf) = (drr.ratio.value, drr.ratio.stderr);
+    let (re, se) = (fixed.ratio().unwrap(), fixed.ratio_stderr().unwrap());
+    let (ra, sa) = (advected.ratio().unwrap(), advected.ratio_stderr().unwrap());
+    let zz = z(re, se, rf, sf);
+    eprintln!(
+        "antipodal: D/D_bulk engine fixed {re:.4} ± {se:.4}, advected {ra:.4} ± {sa:.4}, \
+         stir drr {rf:.4} ± {sf:.4} (fixed {zz:+.2}σ, advected {:+.2}σ)",
+        z(ra, sa, rf, sf)
+    );
+    assert!(zz.abs() < num("antipodal", "sigmas"), "{zz:.2}σ");
+    assert!(se < 0.1 * rf, "an informative error bar");
+    // The fixed model is the fixed model, not a copy of the advected one.
+    assert_ne!(fixed.points, advected.points);
+}
+
+#[test]
+fn fixed_tracers_give_the_same_bits_on_one_and_two_threads() {
+    for table in ["dense", "antipodal"] {
+        let mut s = scene(table);
+        s.measures.msd.as_mut().unwrap().realizations = 6;
+        let one = run_msd(&s, 3, 1, true).expect("one thread");
+        let two = run_msd(&s, 3, 2, true).expect("two threads");
+        assert_eq!(one.per_realization, two.per_realization, "{table}");
+        assert_eq!(one.points, two.points, "{table}");
+    }
+}
