@@ -54,12 +54,6 @@ pub struct ModelOptions {
     pub threads: Option<i64>,
 }
 
-impl Default for RawChain {
-    fn default() -> RawChain {
-        RawChain::Auto
-    }
-}
-
 impl ModelOptions {
     /// The run law asked for: `run_law`, else fixed; `None` when a preset gives it and no
     /// `run_law` is set.
