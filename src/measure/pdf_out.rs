@@ -120,8 +120,11 @@ fn plot(scene: &Scene, result: &MsdResult, p: &PdfResult) -> crate::output::PdfP
                 m.tracers,
                 p.realizations
             ),
-            "Log bins, 10 per decade, on histogram edges (quantum 1e-12 a, relative width ≤ 0.78%).".to_string(),
-        ],
+            "Log bins, 10 per decade, on histogram edges (quantum 10⁻¹² a, relative width ≤ 0.78%).".to_string(),
+        ]
+        .into_iter()
+        .chain((shown.len() < n).then(|| format!("{} of {n} times shown; all in pdf.csv.", shown.len())))
+        .collect(),
     }
 }
 
@@ -148,7 +151,7 @@ fn rescaled(mut fig: crate::output::PdfPlot, p: &PdfResult) -> crate::output::Pd
     fig.x_label = "u = |Δx| / σ_x(t)".to_string();
     fig.y_label = "σ_x p(σ_x u)".to_string();
     fig.caption.push(format!(
-        "σ_x(t) = ⟨Δx²⟩^½ from the MSD sums; dashed: the unit Gaussian; {} times in tails.csv.",
+        "σ_x(t) = ⟨Δx²⟩^½ from the MSD sums; the tail fits of all {} times are in tails.csv.",
         p.times.len()
     ));
     fig

@@ -10,7 +10,7 @@ use crate::estimate::split::{SplitConfig, SplitResult};
 use crate::output::OutputError;
 
 /// One row of `stir split --csv` and of `split.csv`.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Default, Serialize)]
 pub struct SplitRow {
     /// The dipole strength β.
     pub beta: f64,
@@ -139,33 +139,57 @@ pub fn split_summary(cfg: &SplitConfig, r: &SplitResult) -> String {
     s
 }
 
-/// The style of `β`'s curves: pullers in blues, pushers in reds, darker
-/// for larger `|β|`, `β = 0` black, so nine β stay apart; `D_entr` solid with filled markers,
-/// the residual dashed with open ones.
-fn beta_style(beta: f64, betas: &[f64], entr: bool) -> crate::output::Style {
-    use crate::output::{Dash, Marker, Style};
-    let same_sign: Vec<f64> = betas
-        .iter()
-        .copied()
-        .filter(|b| b.signum() == beta.signum() && *b != 0.0)
-        .collect();
-    let rank = same_sign.iter().filter(|b| b.abs() < beta.abs()).count();
-    let levels = same_sign.len().max(1) as f64;
-    // From light (small |β|) to dark (large |β|).
-    let t = (rank as f64 + 1.0) / levels;
-    let mix = |light: f64, dark: f64| (light + (dark - light) * t).round() as u8;
-    let color = if beta == 0.0 {
-        (0, 0, 0)
-    } else if beta < 0.0 {
-        (mix(120.0, 10.0), mix(170.0, 40.0), mix(240.0, 140.0))
-    } else {
-        (mix(250.0, 130.0), mix(150.0, 0.0), mix(120.0, 10.0))
+/// `split.svg` of a sweep's `rows` over `betas`: two panels on one `λ/a` axis (`radius` =
+/// `a`), `D_entr/D_total` above and `residual/D_total` below, one series per β in each, styled
+/// by [`Style::signed`](crate::output::Style::signed) (β and −β share a shape; pullers open and
+/// dashed), so the legend has one entry per β.
+pub fn split_plot(
+    rows: &[SplitRow],
+    betas: &[f64],
+    radius: f64,
+    near_radius: f64,
+) -> crate::output::PanelPlot {
+    use crate::output::{PanelPlot, RatioPanel, Series, Style};
+    // Legend order, two columns: pullers left, pushers right, one |β| a row, β = 0 last.
+    let mut order: Vec<f64> = betas.to_vec();
+    order.sort_by(|a, b| {
+        ((*a == 0.0), a.abs(), *a)
+            .partial_cmp(&((*b == 0.0), b.abs(), *b))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    });
+    let panel = |y_label: &str, part: &dyn Fn(&SplitRow) -> (f64, f64)| RatioPanel {
+        y_label: y_label.to_string(),
+        series: order
+            .iter()
+            .map(|&beta| Series {
+                label: format!("β = {beta}"),
+                points: rows
+                    .iter()
+                    .filter(|r| r.beta == beta && r.d_total != 0.0)
+                    .map(|r| {
+                        let (v, e) = part(r);
+                        (r.lambda / radius, v / r.d_total, e / r.d_total.abs())
+                    })
+                    .collect(),
+                style: Style::signed(beta, betas),
+            })
+            .collect(),
+        hlines: Vec::new(),
     };
-    Style {
-        color,
-        marker: Marker::ALL[rank % Marker::ALL.len()],
-        filled: entr,
-        dash: if entr { Dash::Solid } else { Dash::Dashed },
+    PanelPlot {
+        title: "Entrainment and the rest, as fractions of D_total (open space)".into(),
+        x_label: "λ/a (run length / swimmer radius)".into(),
+        log_x: true,
+        panels: vec![
+            panel("D_entr / D_total", &|r| (r.d_entr, r.d_entr_stderr)),
+            panel("residual / D_total", &|r| (r.residual, r.residual_stderr)),
+        ],
+        caption: vec![format!(
+            "D_total = D_rr + D_entr + residual; R_near = {} a. Pushers (β > 0) filled \
+                 markers and solid lines, pullers (β < 0) open markers and dashed lines, the \
+                 same shape for β and −β; the fraction's error is that of the numerator.",
+            near_radius / radius
+        )],
     }
 }
 
@@ -211,7 +235,6 @@ pub fn stage_splits(
     results: &[SplitResult],
     out: &mut crate::output::OutputSet,
 ) -> Result<(), OutputError> {
-    use crate::output::{ratio_svg, RatioPlot, Series};
     let rows: Vec<SplitRow> = configs
         .iter()
         .zip(results)
@@ -223,46 +246,8 @@ pub fn stage_splits(
         return Ok(());
     };
     let near_radius = SplitConfig::from_scene(scene).near_radius;
-    let mut series = Vec::new();
-    for &beta in &m.betas {
-        let pts = |f: &dyn Fn(&SplitRow) -> (f64, f64)| -> Vec<(f64, f64, f64)> {
-            rows.iter()
-                .filter(|r| r.beta == beta && r.d_total != 0.0)
-                .map(|r| {
-                    let (v, e) = f(r);
-                    (
-                        r.lambda / scene.swimmer.radius,
-                        v / r.d_total,
-                        e / r.d_total.abs(),
-                    )
-                })
-                .collect()
-        };
-        series.push(Series {
-            label: format!("β = {beta}: D_entr/D_total"),
-            points: pts(&|r| (r.d_entr, r.d_entr_stderr)),
-            style: beta_style(beta, &m.betas, true),
-        });
-        series.push(Series {
-            label: format!("β = {beta}: residual/D_total"),
-            points: pts(&|r| (r.residual, r.residual_stderr)),
-            style: beta_style(beta, &m.betas, false),
-        });
-    }
-    let plot = RatioPlot {
-        title: "Entrainment and the rest, as fractions of D_total (open space)".into(),
-        x_label: "λ/a".into(),
-        y_label: "fraction of D_total".into(),
-        log_x: true,
-        series,
-        hlines: Vec::new(),
-        caption: vec![format!(
-            "D_total = D_rr + D_entr + residual; R_near = {} a; error bars: one standard error \
-             (the fraction's error is that of the numerator).",
-            near_radius / scene.swimmer.radius
-        )],
-    };
-    let svg = ratio_svg(&plot).map_err(io_error("draw split.svg", out.dir()))?;
+    let plot = split_plot(&rows, &m.betas, scene.swimmer.radius, near_radius);
+    let svg = crate::output::panels_svg(&plot).map_err(io_error("draw split.svg", out.dir()))?;
     out.write("split.svg", svg.as_bytes())?;
     Ok(())
 }

@@ -6,14 +6,12 @@
 //! such points.
 
 pub mod lock;
-mod pdf_plot;
 mod plot;
 pub mod set;
 
-pub use pdf_plot::{pdf_svg, PdfCurve, PdfPlot};
 pub use plot::{
-    msd_svg, ratio_svg, Dash, DiffusionLine, HLine, Marker, MsdFit, MsdPlot, Point, RatioPlot,
-    Series, Style, PALETTE,
+    msd_svg, panels_svg, pdf_svg, ratio_svg, Dash, DiffusionLine, HLine, Marker, MsdFit, MsdPlot,
+    PanelPlot, PdfCurve, PdfPlot, Point, RatioPanel, RatioPlot, Series, Style, PALETTE,
 };
 pub use set::{OutputError, OutputSet};
 

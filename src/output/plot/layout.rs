@@ -1,5 +1,5 @@
-//! Layout of a figure: sizes, fonts, the drawable points, axis ranges, number formats and
-//! text wrapping (estimates of text width: the viewer picks the font).
+//! Layout of a figure: canvas sizes, the drawable points, axis ranges and text wrapping
+//! (estimates of text width: the viewer picks the font). Fonts and colours: [`super::style`].
 
 use plotters::prelude::*;
 use std::io;
@@ -8,22 +8,27 @@ use std::ops::Range;
 use super::*;
 
 pub(super) const WIDTH: u32 = 800;
-/// Title and chart.
+/// Title and chart of a one-panel figure.
 pub(super) const CHART_H: u32 = 560;
+/// Height of the title band above the panels.
+pub(super) const TITLE_H: u32 = 45;
+/// Height of each panel of a figure of several.
+pub(super) const PANEL_H: u32 = 360;
 pub(super) const MARGIN: i32 = 15;
-pub(super) const TITLE_FONT: f64 = 24.0;
-pub(super) const DESC_FONT: f64 = 19.0;
-pub(super) const TICK_FONT: f64 = 17.0;
-pub(super) const LEGEND_FONT: f64 = 17.0;
-pub(super) const CAPTION_FONT: f64 = 16.0;
-pub(super) const NOTE_FONT: f64 = 22.0;
 /// Legend row height and key width (px).
 pub(super) const ROW_H: i32 = 22;
 pub(super) const KEY_W: i32 = 54;
 /// Caption line height (px).
 pub(super) const LINE_H: i32 = 19;
-pub(super) const FIT_COLOR: RGBColor = RGBColor(230, 120, 0);
-pub(super) const BAND_COLOR: RGBColor = RGBColor(255, 200, 120);
+
+/// Height of the title and the chart (px) of a figure of `panels` panels.
+pub(super) fn chart_height(panels: usize) -> u32 {
+    if panels <= 1 {
+        CHART_H
+    } else {
+        TITLE_H + panels as u32 * PANEL_H
+    }
+}
 
 /// A drawable point `(x, y, bar_low, bar_high)`.
 pub(super) type Bar = (f64, f64, f64, f64);
@@ -47,6 +52,7 @@ pub(super) struct Curve {
 }
 
 /// What a legend entry shows left of its text.
+#[derive(PartialEq)]
 pub(super) enum Key {
     /// A series' line and marker.
     Series(Style),
@@ -66,27 +72,51 @@ pub(super) struct Entry {
 }
 
 impl Entry {
+    /// A series' entry: its own line and marker.
     pub(super) fn of_series(s: &Drawn) -> Entry {
         Entry {
             key: Key::Series(s.style),
             label: s.label.clone(),
         }
     }
+
+    /// A curve's entry: its line.
+    pub(super) fn of_curve(c: &Curve) -> Entry {
+        Entry {
+            key: Key::Line {
+                color: c.color,
+                dash: c.dash,
+                width: c.width,
+            },
+            label: c.label.clone(),
+        }
+    }
+
+    /// The same key and label (one legend entry for both).
+    pub(super) fn same(&self, other: &Entry) -> bool {
+        self.key == other.key && self.label == other.label
+    }
 }
 
-/// Everything [`render`] draws, in data coordinates.
-pub(super) struct Figure<'a> {
-    pub(super) title: &'a str,
-    pub(super) x_label: &'a str,
-    pub(super) y_label: &'a str,
-    pub(super) log_x: bool,
+/// One chart of a figure: its y axis and what is drawn on it, in data coordinates.
+pub(super) struct Panel {
+    pub(super) y_label: String,
     pub(super) log_y: bool,
-    pub(super) xr: Range<f64>,
     pub(super) yr: Range<f64>,
     pub(super) series: Vec<Drawn>,
     pub(super) band: Option<Range<f64>>,
     pub(super) curves: Vec<Curve>,
     pub(super) hlines: Vec<HLine>,
+}
+
+/// Everything [`render`] draws: a title, one or more panels stacked on one x axis, one
+/// legend and the caption.
+pub(super) struct Figure<'a> {
+    pub(super) title: &'a str,
+    pub(super) x_label: &'a str,
+    pub(super) log_x: bool,
+    pub(super) xr: Range<f64>,
+    pub(super) panels: Vec<Panel>,
     pub(super) entries: Vec<Entry>,
     pub(super) caption: &'a [String],
 }
@@ -200,90 +230,6 @@ pub(super) fn axis_range(vals: impl Iterator<Item = f64>, log: bool) -> Range<f6
 pub(super) fn log_space(r: Range<f64>, n: usize) -> impl Iterator<Item = f64> {
     let ln = (r.end / r.start).ln();
     (0..=n).map(move |i| crate::grid::exp_step(r.start, ln, i, n))
-}
-
-/// A tick label: plain between 10⁻³ and 10⁴, else `m×10ⁿ` (`10ⁿ` when `m = 1`).
-pub(super) fn fmt_tick(v: f64) -> String {
-    let a = v.abs();
-    if a == 0.0 || (1e-3..1e4).contains(&a) {
-        return format!("{}", (v * 1e6).round() / 1e6);
-    }
-    let s = format!("{v:.0e}");
-    match s.split_once('e') {
-        Some(("1", e)) => format!("10{}", superscript(e)),
-        Some(("-1", e)) => format!("-10{}", superscript(e)),
-        Some((m, e)) => format!("{m}×10{}", superscript(e)),
-        None => s,
-    }
-}
-
-/// `v` with 4 significant digits (`m×10ⁿ` outside `[10⁻³, 10⁵)`).
-pub(super) fn fmt_num(v: f64) -> String {
-    let a = v.abs();
-    if a == 0.0 {
-        return "0".to_string();
-    }
-    if (1e-3..1e5).contains(&a) {
-        let decimals = (3 - a.log10().floor() as i32).max(0) as usize;
-        let s = format!("{v:.decimals$}");
-        if s.contains('.') {
-            s.trim_end_matches('0').trim_end_matches('.').to_string()
-        } else {
-            s
-        }
-    } else {
-        let s = format!("{v:.3e}");
-        match s.split_once('e') {
-            Some((m, e)) => format!("{m}×10{}", superscript(e)),
-            None => s,
-        }
-    }
-}
-
-/// An exponent such as `-4` in superscript digits (`⁻⁴`).
-pub(super) fn superscript(e: &str) -> String {
-    e.chars()
-        .map(|c| match c {
-            '-' => '⁻',
-            '0' => '⁰',
-            '1' => '¹',
-            '2' => '²',
-            '3' => '³',
-            '4' => '⁴',
-            '5' => '⁵',
-            '6' => '⁶',
-            '7' => '⁷',
-            '8' => '⁸',
-            '9' => '⁹',
-            other => other,
-        })
-        .collect()
-}
-
-/// `v ± s` with two significant digits of `s` and `v` rounded to the same place.
-pub(super) fn fmt_pm(v: f64, s: f64) -> String {
-    if !(s.is_finite() && s > 0.0) {
-        return format!("{} ± {}", fmt_num(v), fmt_num(s.abs()));
-    }
-    let es = s.log10().floor() as i32;
-    let decimals = 1 - es;
-    if (0..=8).contains(&decimals) && v.abs() < 1e5 && (v == 0.0 || v.abs() >= 1e-3 || es >= -3) {
-        let d = decimals as usize;
-        return format!("{v:.d$} ± {s:.d$}");
-    }
-    let ev = if v == 0.0 {
-        es
-    } else {
-        v.abs().log10().floor() as i32
-    };
-    let scale = 10f64.powi(ev);
-    let d = (ev - es + 1).clamp(0, 8) as usize;
-    format!(
-        "({:.d$} ± {:.d$})×10{}",
-        v / scale,
-        s / scale,
-        superscript(&ev.to_string())
-    )
 }
 
 /// Estimated rendered width (px) of `text` at plotters font `size`: 0.55 em a character,

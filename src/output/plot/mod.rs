@@ -1,5 +1,8 @@
-//! SVG plots: MSD(t) of the event engine ([`msd_svg`]) and `D/D_bulk` sweeps ([`ratio_svg`]).
-//! Both return the SVG text; callers stage it into an output set ([`super::OutputSet`]).
+//! SVG plots: MSD(t) of the event engine and cost curves ([`msd_svg`]), `D/D_bulk` sweeps
+//! ([`ratio_svg`]), stacked ratio panels ([`panels_svg`]) and densities of displacements
+//! ([`pdf_svg`]). Each returns the SVG text; callers stage it into an output set
+//! ([`super::OutputSet`]). All share one renderer and one style ([`style`]: fonts, colours,
+//! markers, line widths, number formats) and one tick generator ([`ticks`]).
 //!
 //! plotters' SVG backend emits text as `<text>` elements, so no system font library is needed;
 //! the viewer picks the font, so text widths here are estimates with a margin.
@@ -13,127 +16,11 @@
 //! anywhere, and zero or negative values on a logarithmic axis. An empty plot still produces a
 //! valid SVG with its axes and a "no data" note.
 
-use plotters::prelude::*;
 use std::io;
 
 /// A point of a series: `(x, y, σ_y)`, with `σ_y` the standard error drawn as a `±σ_y` bar
 /// (0 or non-finite: no bar).
 pub type Point = (f64, f64, f64);
-
-/// A marker shape.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Marker {
-    /// ●/○
-    Circle,
-    /// ■/□
-    Square,
-    /// ▲/△
-    Triangle,
-    /// ◆/◇
-    Diamond,
-    /// ▼/▽
-    InvertedTriangle,
-    /// ×
-    Cross,
-}
-
-impl Marker {
-    /// Every shape, in the order [`Style::auto`] and [`Style::grouped`] use them.
-    pub const ALL: [Marker; 6] = [
-        Marker::Circle,
-        Marker::Square,
-        Marker::Triangle,
-        Marker::Diamond,
-        Marker::InvertedTriangle,
-        Marker::Cross,
-    ];
-}
-
-/// How a series' connecting line (or a reference line) is stroked.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub enum Dash {
-    /// Continuous.
-    Solid,
-    /// 12 px dashes, 6 px gaps (long dashes: the SVG backend rounds each dash's ends to whole
-    /// pixels, and on a sloped line short dashes then look jagged).
-    Dashed,
-    /// 2 px dots, 4 px gaps.
-    Dotted,
-}
-
-impl Dash {
-    /// Every dash pattern.
-    pub const ALL: [Dash; 3] = [Dash::Solid, Dash::Dashed, Dash::Dotted];
-}
-
-/// Colour-blind-safe-ish palette (matplotlib's tab10 start), as `(r, g, b)`.
-pub const PALETTE: [(u8, u8, u8); 6] = [
-    (31, 119, 180),
-    (214, 39, 40),
-    (44, 160, 44),
-    (148, 103, 189),
-    (255, 127, 14),
-    (23, 190, 207),
-];
-
-/// How one series is drawn.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-pub struct Style {
-    /// Colour `(r, g, b)` of the line, markers and error bars.
-    pub color: (u8, u8, u8),
-    /// Marker shape at each point.
-    pub marker: Marker,
-    /// Filled marker; an open one is larger (enclosing the filled shapes), so an open marker
-    /// drawn over a filled one at the same point shows both. [`Marker::Cross`] is never filled.
-    pub filled: bool,
-    /// Stroke of the line joining the points.
-    pub dash: Dash,
-}
-
-impl Style {
-    /// Style of series `i` of an ungrouped list: palette colour `i`, marker `i`, filled for
-    /// even `i`. Distinct in colour and marker for `i < 6`, and in (colour, dash) for `i < 18`.
-    pub fn auto(i: usize) -> Style {
-        Style {
-            color: PALETTE[i % PALETTE.len()],
-            marker: Marker::ALL[i % Marker::ALL.len()],
-            filled: i.is_multiple_of(2),
-            dash: Dash::ALL[(i + i / PALETTE.len()) % Dash::ALL.len()],
-        }
-    }
-
-    /// Style of member `member` of group `group` (e.g. box side `L` within a box convention):
-    /// the colour is the group's; the members of a group alternate filled and open markers of
-    /// different shapes and different dashes, so members whose points coincide stay visible.
-    /// Different groups use different shapes too (group 0: ● □ ▲ …, group 1: ▲ ◇ ▼ …).
-    pub fn grouped(group: usize, member: usize) -> Style {
-        Style {
-            color: PALETTE[group % PALETTE.len()],
-            marker: Marker::ALL[(2 * group + member) % Marker::ALL.len()],
-            filled: member.is_multiple_of(2),
-            dash: Dash::ALL[member % Dash::ALL.len()],
-        }
-    }
-
-    fn rgb(&self) -> RGBColor {
-        RGBColor(self.color.0, self.color.1, self.color.2)
-    }
-
-    /// Marker radius (px).
-    fn radius(&self) -> i32 {
-        // Radii giving filled shapes about the same area as a circle of radius 4 (a triangle
-        // of circumradius r covers 1.3 r², a diamond 2 r²); open ones enclose the filled ones.
-        match (self.marker, self.filled) {
-            (Marker::Cross, _) => 5,
-            (Marker::Circle | Marker::Square, true) => 4,
-            (Marker::Diamond, true) => 5,
-            (Marker::Triangle | Marker::InvertedTriangle, true) => 6,
-            (Marker::Circle | Marker::Square, false) => 6,
-            (Marker::Diamond, false) => 7,
-            (Marker::Triangle | Marker::InvertedTriangle, false) => 8,
-        }
-    }
-}
 
 /// One plotted series.
 #[derive(Debug, Clone, PartialEq)]
@@ -232,6 +119,33 @@ pub struct RatioPlot {
     pub caption: Vec<String>,
 }
 
+/// One panel of a [`PanelPlot`]: a ratio on a linear y axis that always shows 0 and 1.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RatioPanel {
+    /// y axis label, e.g. `D_entr/D_total`.
+    pub y_label: String,
+    /// The measured curves.
+    pub series: Vec<Series>,
+    /// Horizontal reference lines.
+    pub hlines: Vec<HLine>,
+}
+
+/// Ratio panels stacked on one x axis, with one legend below them: series of the same label
+/// and style in several panels (one β in each) have one legend entry.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PanelPlot {
+    /// Title above the panels.
+    pub title: String,
+    /// x axis label with symbol (and units, when it has any).
+    pub x_label: String,
+    /// Logarithmic x axis (points with `x ≤ 0` are then skipped).
+    pub log_x: bool,
+    /// The panels, top to bottom.
+    pub panels: Vec<RatioPanel>,
+    /// Caption lines below the legend (wrapped to the width of the figure).
+    pub caption: Vec<String>,
+}
+
 /// The SVG of `plot`: MSD(t) on log–log axes, each series with `±σ` bars, the reference lines
 /// `6 D t`, and the fit (shaded window and the line `c + 6 D t` over it).
 pub fn msd_svg(plot: &MsdPlot) -> io::Result<String> {
@@ -277,17 +191,14 @@ pub fn msd_svg(plot: &MsdPlot) -> io::Result<String> {
                         pts,
                         color: FIT_COLOR,
                         dash: Dash::Solid,
-                        width: 3,
+                        width: FIT_W,
                         on_top: true,
                         label,
                     });
                 }
             }
         }
-        let ref_styles = [
-            (BLACK, Dash::Dashed),
-            (RGBColor(110, 110, 110), Dash::Dotted),
-        ];
+        let ref_styles = [(REF_COLORS[0], Dash::Dashed), (REF_COLORS[1], Dash::Dotted)];
         for (i, r) in plot
             .references
             .iter()
@@ -306,7 +217,7 @@ pub fn msd_svg(plot: &MsdPlot) -> io::Result<String> {
                 pts,
                 color,
                 dash,
-                width: 2,
+                width: REF_W,
                 on_top: false,
                 label: format!(
                     "6 {s} t ({s} = {} {})",
@@ -318,14 +229,7 @@ pub fn msd_svg(plot: &MsdPlot) -> io::Result<String> {
         }
     }
     // Legend order: data, fit window, fit line, references.
-    entries.extend(curves.iter().map(|c| Entry {
-        key: Key::Line {
-            color: c.color,
-            dash: c.dash,
-            width: c.width,
-        },
-        label: c.label.clone(),
-    }));
+    entries.extend(curves.iter().map(Entry::of_curve));
     let yr = axis_range(ys.into_iter(), true);
     let mut series = series;
     let mut caption = plot.caption.clone();
@@ -333,15 +237,17 @@ pub fn msd_svg(plot: &MsdPlot) -> io::Result<String> {
     render(&Figure {
         title: &plot.title,
         x_label: &plot.x_label,
-        y_label: &plot.y_label,
         log_x: true,
-        log_y: true,
         xr,
-        yr,
-        series,
-        band,
-        curves,
-        hlines: Vec::new(),
+        panels: vec![Panel {
+            y_label: plot.y_label.clone(),
+            log_y: true,
+            yr,
+            series,
+            band,
+            curves,
+            hlines: Vec::new(),
+        }],
         entries,
         caption: &caption,
     })
@@ -350,66 +256,113 @@ pub fn msd_svg(plot: &MsdPlot) -> io::Result<String> {
 /// The SVG of `plot`: each series with `±σ` bars and its style, the horizontal reference
 /// lines labelled on the chart and in the legend.
 pub fn ratio_svg(plot: &RatioPlot) -> io::Result<String> {
-    let series = prepare(&plot.series, plot.log_x, false);
-    let any = series.iter().any(|s| !s.bars.is_empty());
+    panels_svg(&PanelPlot {
+        title: plot.title.clone(),
+        x_label: plot.x_label.clone(),
+        log_x: plot.log_x,
+        panels: vec![RatioPanel {
+            y_label: plot.y_label.clone(),
+            series: plot.series.clone(),
+            hlines: plot.hlines.clone(),
+        }],
+        caption: plot.caption.clone(),
+    })
+}
+
+/// The SVG of `plot`: its panels stacked on one x axis (each series with `±σ` bars, the
+/// horizontal reference lines labelled on the chart), one legend, the caption.
+pub fn panels_svg(plot: &PanelPlot) -> io::Result<String> {
+    let prepared: Vec<Vec<Drawn>> = plot
+        .panels
+        .iter()
+        .map(|p| prepare(&p.series, plot.log_x, false))
+        .collect();
     let xr = axis_range(
-        series.iter().flat_map(|s| s.bars.iter().map(|b| b.0)),
+        prepared
+            .iter()
+            .flatten()
+            .flat_map(|s| s.bars.iter().map(|b| b.0)),
         plot.log_x,
     );
-    let hlines: Vec<HLine> = if any {
-        plot.hlines
-            .iter()
-            .filter(|h| h.y.is_finite())
-            .cloned()
-            .collect()
-    } else {
-        Vec::new()
-    };
-    let yr = axis_range(
-        series
-            .iter()
-            .flat_map(|s| s.bars.iter().flat_map(|b| [b.2, b.3]))
-            .chain([0.0, 1.0])
-            .chain(hlines.iter().map(|h| h.y)),
-        false,
-    );
-    let mut series = series;
     let mut caption = plot.caption.clone();
-    caption.extend(clip_to_axes(&mut series, &xr, &yr));
-    let mut entries: Vec<Entry> = series.iter().map(Entry::of_series).collect();
-    entries.extend(hlines.iter().map(|h| Entry {
-        key: Key::Line {
-            color: BLACK,
-            dash: Dash::Dotted,
-            width: 1,
-        },
-        label: h.label.clone(),
-    }));
+    let mut entries: Vec<Entry> = Vec::new();
+    let mut hline_entries: Vec<Entry> = Vec::new();
+    let mut panels = Vec::new();
+    for (p, mut series) in plot.panels.iter().zip(prepared) {
+        let any = series.iter().any(|s| !s.bars.is_empty());
+        let hlines: Vec<HLine> = if any {
+            p.hlines
+                .iter()
+                .filter(|h| h.y.is_finite())
+                .cloned()
+                .collect()
+        } else {
+            Vec::new()
+        };
+        let yr = axis_range(
+            series
+                .iter()
+                .flat_map(|s| s.bars.iter().flat_map(|b| [b.2, b.3]))
+                .chain([0.0, 1.0])
+                .chain(hlines.iter().map(|h| h.y)),
+            false,
+        );
+        caption.extend(clip_to_axes(&mut series, &xr, &yr));
+        for e in series.iter().map(Entry::of_series) {
+            if !entries.iter().any(|o| o.same(&e)) {
+                entries.push(e);
+            }
+        }
+        for h in &hlines {
+            let e = Entry {
+                key: Key::Line {
+                    color: REF_COLORS[0],
+                    dash: Dash::Dotted,
+                    width: HLINE_W,
+                },
+                label: h.label.clone(),
+            };
+            if !hline_entries.iter().any(|o| o.same(&e)) {
+                hline_entries.push(e);
+            }
+        }
+        panels.push(Panel {
+            y_label: p.y_label.clone(),
+            log_y: false,
+            yr,
+            series,
+            band: None,
+            curves: Vec::new(),
+            hlines,
+        });
+    }
+    entries.extend(hline_entries);
     render(&Figure {
         title: &plot.title,
         x_label: &plot.x_label,
-        y_label: &plot.y_label,
         log_x: plot.log_x,
-        log_y: false,
         xr,
-        yr,
-        series,
-        band: None,
-        curves: Vec::new(),
-        hlines,
+        panels,
         entries,
         caption: &caption,
     })
 }
 
 // ---------------------------------------------------------------------------------------------
-// Layout (pixels of the SVG canvas) and fonts (plotters sizes; the SVG font-size is size/1.24).
+// Layout (pixels of the SVG canvas), styles, ticks, drawing, and the density plot.
 
 mod layout;
-pub use layout::MAX_DECADES;
+mod pdf;
+pub use pdf::{pdf_svg, PdfCurve, PdfPlot};
 mod render;
+mod style;
+pub use style::{Dash, Marker, Style, PALETTE};
 #[cfg(test)]
 mod tests;
+#[cfg(test)]
+mod tests_style;
+mod ticks;
 
 use layout::*;
 use render::*;
+use style::*;

@@ -337,9 +337,15 @@ fn polylines(s: &str, (r, g, b): (u8, u8, u8), w: u32) -> Vec<Vec<(i32, i32)>> {
 #[test]
 fn number_formats() {
     assert_eq!(fmt_num(0.1), "0.1");
-    assert_eq!(fmt_tick(1e5), "10⁵");
-    assert_eq!(fmt_tick(2e-5), "2×10⁻⁵");
-    assert_eq!(fmt_tick(0.5), "0.5");
+    assert_eq!(tick_label(1, 5, false), "10⁵");
+    assert_eq!(tick_label(2, -5, false), "2×10⁻⁵");
+    assert_eq!(tick_label(25, -6, false), "2.5×10⁻⁵");
+    assert_eq!(tick_label(-1, -3, false), "-10⁻³");
+    assert_eq!(tick_label(5, -1, true), "0.5");
+    assert_eq!(tick_label(15, 2, true), "1500");
+    assert_eq!(tick_label(125, -4, true), "0.0125");
+    assert_eq!(tick_label(-30, -1, true), "-3");
+    assert_eq!(tick_label(0, -7, false), "0");
     assert_eq!(fmt_num(0.012346), "0.01235");
     assert_eq!(fmt_num(1234.4), "1234");
     assert_eq!(fmt_num(2.5e-7), "2.500×10⁻⁷");

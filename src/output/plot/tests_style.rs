@@ -1,0 +1,1 @@
+//! Tests of the shared plot style: tick labels, fonts and markers across plot kinds.
