@@ -52,7 +52,7 @@ pub(super) struct Curve {
 }
 
 /// What a legend entry shows left of its text.
-#[derive(PartialEq)]
+#[derive(Clone, PartialEq)]
 pub(super) enum Key {
     /// A series' line and marker.
     Series(Style),

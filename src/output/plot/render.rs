@@ -25,10 +25,19 @@ pub(super) fn render(fig: &Figure) -> io::Result<String> {
     let mut caption: Vec<String> = fig
         .caption
         .iter()
-        .flat_map(|c| wrap(c, text_w, CAPTION_FONT))
+        .flat_map(|c| wrap(&pretty_numbers(c), text_w, CAPTION_FONT))
         .collect();
-    let cols = legend_columns(&fig.entries);
-    let rows = (fig.entries.len() as i32 + cols - 1) / cols;
+    // Callers' numbers in the plots' own form (`10⁻⁶`, not `1e-6`).
+    let entries: Vec<Entry> = fig
+        .entries
+        .iter()
+        .map(|e| Entry {
+            key: e.key.clone(),
+            label: pretty_numbers(&e.label),
+        })
+        .collect();
+    let cols = legend_columns(&entries);
+    let rows = (entries.len() as i32 + cols - 1) / cols;
     let legend_h = if rows > 0 { rows * ROW_H + 8 } else { 0 };
     let note_lines = if has_bars {
         // The longest form of the note, so its wrapped height is reserved.
@@ -45,8 +54,13 @@ pub(super) fn render(fig: &Figure) -> io::Result<String> {
         let (top, _) = root.split_vertically(chart_h);
         let title = TextStyle::from((FAMILY, TITLE_FONT).into_font())
             .pos(Pos::new(HPos::Center, VPos::Top));
-        root.draw(&Text::new(fig.title, (WIDTH as i32 / 2, MARGIN + 5), title))
-            .map_err(plot_err)?;
+        let title_text = pretty_numbers(fig.title);
+        root.draw(&Text::new(
+            title_text.as_str(),
+            (WIDTH as i32 / 2, MARGIN + 5),
+            title,
+        ))
+        .map_err(plot_err)?;
         let (_, charts) = top.split_vertically(TITLE_H);
         let areas = charts.split_evenly((fig.panels.len().max(1), 1));
         let xt = axis_ticks(&fig.xr, fig.log_x);
@@ -96,7 +110,7 @@ pub(super) fn render(fig: &Figure) -> io::Result<String> {
             caption.extend(wrap(&bar_note(short, total), text_w, CAPTION_FONT));
         }
         let mut y = chart_h as i32 + 4;
-        draw_legend(&root, &fig.entries, cols, y)?;
+        draw_legend(&root, &entries, cols, y)?;
         y += legend_h;
         let style = TextStyle::from((FAMILY, CAPTION_FONT).into_font())
             .pos(Pos::new(HPos::Left, VPos::Top));

@@ -313,3 +313,62 @@ pub(super) fn tick_label(n: i64, k: i32, plain: bool) -> String {
         format!("{sign}{first}.{rest}×10{exp}")
     }
 }
+
+/// `text` with every number written in exponent form (`1e-6`, `1.5e-6`, `2.5e+07`, as
+/// callers' captions and legends may hold) in the plots' form (`10⁻⁶`, `1.5×10⁻⁶`, `2.5×10⁷`).
+/// A number is a whole word: `msd_1e3` and `v1.2e3x` stay as they are.
+pub(super) fn pretty_numbers(text: &str) -> String {
+    let chars: Vec<char> = text.chars().collect();
+    let word = |c: char| c.is_alphanumeric() || c == '_' || c == '.';
+    let digits_from = |mut j: usize| {
+        let start = j;
+        while j < chars.len() && chars[j].is_ascii_digit() {
+            j += 1;
+        }
+        (j > start).then_some(j)
+    };
+    let mut out = String::new();
+    let mut i = 0;
+    while i < chars.len() {
+        let starts_word = i == 0 || !word(chars[i - 1]);
+        if starts_word && chars[i].is_ascii_digit() {
+            // mantissa: digits [. digits], then e [sign] digits, then a word end.
+            let m = (|| {
+                let mut j = digits_from(i)?;
+                if j < chars.len() && chars[j] == '.' {
+                    j = digits_from(j + 1)?;
+                }
+                let mant_end = j;
+                if j >= chars.len() || !matches!(chars[j], 'e' | 'E') {
+                    return None;
+                }
+                j += 1;
+                let exp_start = j;
+                if j < chars.len() && matches!(chars[j], '-' | '+') {
+                    j += 1;
+                }
+                let end = digits_from(j)?;
+                if end < chars.len() && (chars[end].is_alphanumeric() || chars[end] == '_') {
+                    return None;
+                }
+                Some((mant_end, exp_start, end))
+            })();
+            if let Some((mant_end, exp_start, end)) = m {
+                let mant: String = chars[i..mant_end].iter().collect();
+                let exp: String = chars[exp_start..end].iter().collect();
+                let e: i32 = exp.parse().unwrap_or(0);
+                let sup = superscript(&e.to_string());
+                if mant.parse::<f64>() == Ok(1.0) {
+                    out.push_str(&format!("10{sup}"));
+                } else {
+                    out.push_str(&format!("{mant}×10{sup}"));
+                }
+                i = end;
+                continue;
+            }
+        }
+        out.push(chars[i]);
+        i += 1;
+    }
+    out
+}
