@@ -222,7 +222,8 @@ pub(super) fn axis_range(vals: impl Iterator<Item = f64>, log: bool) -> Range<f6
         } else {
             0.5 * lo.abs().max(1.0)
         };
-        lo - pad..hi + pad
+        // Padding never takes an end past the largest finite number.
+        (lo - pad).max(f64::MIN)..(hi + pad).min(f64::MAX)
     }
 }
 

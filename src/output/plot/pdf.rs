@@ -135,13 +135,25 @@ pub fn pdf_svg(plot: &PdfPlot) -> io::Result<String> {
             });
         }
         if gaussians > 0 {
-            let label = match plot.curves.iter().find_map(sigma) {
-                Some(s) if gaussians == 1 => format!("Gaussian of σ = {}", fmt_num(s)),
-                _ => "Gaussian of the same σ_x (its colour)".to_string(),
+            // One Gaussian: its own colour and σ; several: grey, "each in its time's colour".
+            let (label, color) = match plot
+                .curves
+                .iter()
+                .zip(&series)
+                .find(|c| sigma(c.0).is_some())
+            {
+                Some((c, s)) if gaussians == 1 => (
+                    format!("Gaussian of σ = {}", fmt_num(c.sigma)),
+                    s.style.rgb(),
+                ),
+                _ => (
+                    "Gaussian of the same σ_x (its colour)".to_string(),
+                    REF_COLORS[1],
+                ),
             };
             entries.push(Entry {
                 key: Key::Line {
-                    color: REF_COLORS[1],
+                    color,
                     dash: Dash::Dashed,
                     width: MODEL_W,
                 },

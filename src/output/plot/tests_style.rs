@@ -94,6 +94,18 @@ fn linear_tick_labels_are_unique_for_many_ranges() {
             }
         }
     }
+    // Ends as far apart as f64 allows: finite ticks, two labels.
+    let r = axis_range([-1.7e308, 1.7e308].into_iter(), false);
+    assert!(r.start.is_finite() && r.end.is_finite(), "{r:?}");
+    let t = linear_ticks(r.start, r.end);
+    assert!(
+        t.major.iter().all(|v| v.is_finite()) && t.labels.len() >= 2,
+        "{t:?}"
+    );
+    assert!(t
+        .labels
+        .iter()
+        .all(|l| !l.contains("inf") && !l.contains("NaN")));
     assert_eq!(
         linear_ticks(-0.05, 1.05).labels,
         ["0", "0.2", "0.4", "0.6", "0.8", "1"]

@@ -63,56 +63,74 @@ fn value(n: i64, k: i32) -> f64 {
 
 /// The ticks of a logarithmic axis over `[lo, hi]` (`0 < lo < hi`, finite; any width: the
 /// number of ticks is bounded).
-/// - At least two powers of ten inside: powers of ten, every `s`-th (`s` ∈ 1, 2, 5, 10, 20, …)
-///   so at most [`MAX_MAJOR`]; minor ticks at 2…9 or 2, 5 (×10ⁿ) or at the skipped powers.
-/// - Else (narrower than about two decades): `m × 10ⁿ` for `m` ∈ {1, 2, 5}, else `m` ∈ 1…9,
-///   whichever first gives three ticks, else the ticks of a linear axis over the range.
+/// - At least three powers of ten inside: powers of ten, every `s`-th (`s` ∈ 1, 2, 5, 10, 20,
+///   …) so at most [`MAX_MAJOR`]; minor ticks at 2…9 or 2, 5 (×10ⁿ) or at the skipped powers.
+/// - Else (narrower than about three decades): `m × 10ⁿ` for `m` ∈ {1, 2, 5}, else `m` ∈ 1…9,
+///   whichever first gives three ticks (and at most [`MAX_MAJOR`]); else the two powers of ten
+///   inside, or the ticks of a linear axis over the range.
 pub(super) fn log_ticks(lo: f64, hi: f64) -> Ticks {
-    let decades = (hi / lo).log10();
     let (e_lo, e_hi) = (ceil_exp(lo), floor_exp(hi));
     let powers = e_hi - e_lo + 1;
-    if powers >= 2 {
-        let stride = nice_steps()
-            .find(|&s| multiples(e_lo, e_hi, s).count() <= MAX_MAJOR)
-            .unwrap_or(1);
-        let majors: Vec<i32> = multiples(e_lo, e_hi, stride).collect();
-        let mut minor = Vec::new();
-        if stride == 1 {
-            let ms: &[i64] = if decades <= MINOR_ALL_DECADES {
-                &[2, 3, 4, 5, 6, 7, 8, 9]
-            } else if decades <= MINOR_25_DECADES {
-                &[2, 5]
-            } else {
-                &[]
-            };
-            for e in e_lo - 1..=e_hi {
-                minor.extend(
-                    ms.iter()
-                        .map(|&m| value(m, e))
-                        .filter(|v| *v >= lo && *v <= hi),
-                );
-            }
-        } else if powers <= MINOR_POWERS_DECADES {
+    if powers >= 3 {
+        return power_ticks(lo, hi, e_lo, e_hi);
+    }
+    if let Some(t) = mantissa_ticks(lo, hi, e_lo, e_hi) {
+        return t;
+    }
+    if powers == 2 {
+        return power_ticks(lo, hi, e_lo, e_hi);
+    }
+    linear_ticks(lo, hi)
+}
+
+/// Powers of ten `10^e`, `e_lo ≤ e ≤ e_hi`, every `s`-th, and their minor ticks.
+fn power_ticks(lo: f64, hi: f64, e_lo: i32, e_hi: i32) -> Ticks {
+    let decades = (hi / lo).log10();
+    let powers = e_hi - e_lo + 1;
+    let stride = nice_steps()
+        .find(|&s| multiples(e_lo, e_hi, s).count() <= MAX_MAJOR)
+        .unwrap_or(1);
+    let majors: Vec<i32> = multiples(e_lo, e_hi, stride).collect();
+    let mut minor = Vec::new();
+    if stride == 1 {
+        let ms: &[i64] = if decades <= MINOR_ALL_DECADES {
+            &[2, 3, 4, 5, 6, 7, 8, 9]
+        } else if decades <= MINOR_25_DECADES {
+            &[2, 5]
+        } else {
+            &[]
+        };
+        for e in e_lo - 1..=e_hi {
             minor.extend(
-                (e_lo..=e_hi)
-                    .filter(|e| !majors.contains(e))
-                    .map(|e| value(1, e)),
+                ms.iter()
+                    .map(|&m| value(m, e))
+                    .filter(|v| *v >= lo && *v <= hi),
             );
         }
-        let labels: Vec<String> = majors.iter().map(|&e| tick_label(1, e, false)).collect();
-        let major: Vec<f64> = majors.iter().map(|&e| value(1, e)).collect();
-        let plain = major.iter().all(|v| (1e-2..1e4).contains(v));
-        return Ticks {
-            labels: if plain {
-                majors.iter().map(|&e| tick_label(1, e, true)).collect()
-            } else {
-                labels
-            },
-            major,
-            minor,
-        };
+    } else if powers <= MINOR_POWERS_DECADES {
+        minor.extend(
+            (e_lo..=e_hi)
+                .filter(|e| !majors.contains(e))
+                .map(|e| value(1, e)),
+        );
     }
-    // At most one power of ten inside: mantissas of the decades that touch the range.
+    let labels: Vec<String> = majors.iter().map(|&e| tick_label(1, e, false)).collect();
+    let major: Vec<f64> = majors.iter().map(|&e| value(1, e)).collect();
+    let plain = major.iter().all(|v| (1e-2..1e4).contains(v));
+    Ticks {
+        labels: if plain {
+            majors.iter().map(|&e| tick_label(1, e, true)).collect()
+        } else {
+            labels
+        },
+        major,
+        minor,
+    }
+}
+
+/// `m × 10ⁿ` over `[lo, hi]` for `m` ∈ {1, 2, 5}, else `m` ∈ 1…9: the first set that gives
+/// 3 to [`MAX_MAJOR`] ticks, if one does.
+fn mantissa_ticks(lo: f64, hi: f64, e_lo: i32, e_hi: i32) -> Option<Ticks> {
     let in_range = |ms: &[i64]| -> Vec<(i64, i32)> {
         (e_lo - 1..=e_hi)
             .flat_map(|e| ms.iter().map(move |&m| (m, e)))
@@ -124,7 +142,7 @@ pub(super) fn log_ticks(lo: f64, hi: f64) -> Ticks {
         (&[1, 2, 3, 4, 5, 6, 7, 8, 9][..], &[][..]),
     ] {
         let ticks = in_range(set);
-        if ticks.len() >= 3 {
+        if (3..=MAX_MAJOR).contains(&ticks.len()) {
             // One k for the axis: the lowest decade's, so every n is an integer.
             let k = ticks.iter().map(|t| t.1).min().unwrap_or(0);
             let ns: Vec<i64> = ticks
@@ -135,16 +153,20 @@ pub(super) fn log_ticks(lo: f64, hi: f64) -> Ticks {
                 .into_iter()
                 .map(|(m, e)| value(m, e))
                 .collect();
-            return Ticks::of(&ns, k, minor);
+            return Some(Ticks::of(&ns, k, minor));
         }
     }
-    linear_ticks(lo, hi)
+    None
 }
 
 /// The ticks of a linear axis over `[lo, hi]` (`lo < hi`, finite): multiples of the smallest
 /// step `m × 10^k` (`m` ∈ 1, 2, 5) giving at most [`MAX_MAJOR`] ticks; minor ticks halfway.
 pub(super) fn linear_ticks(lo: f64, hi: f64) -> Ticks {
     let width = hi - lo;
+    if !(width.is_finite() && width > 0.0) {
+        // Ends beyond ±f64::MAX / 2 apart: no step between them is a finite number.
+        return two_ticks(lo, hi);
+    }
     let k0 = (width / MAX_MAJOR as f64).log10().floor() as i32 - 1;
     for k in k0..k0 + 4 {
         for m in [1i64, 2, 5] {
