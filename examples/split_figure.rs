@@ -7,7 +7,7 @@
 //! cargo run --release --example split_figure -- IN.md OUT.svg
 //! ```
 //!
-//! The sweep itself takes about 15 minutes on an idle 2-core machine (hours on a loaded one);
+//! The sweep itself takes about 6 minutes on 2 threads (each point to 2% of `D_total`);
 //! the table holds every number the figure shows: β, λ/a, `D_total`, `D_entr` and the residual
 //! with their standard errors.
 
@@ -78,8 +78,8 @@ fn main() {
         // scenarios/split.toml: a = 1, R_near = 5 a.
         let mut plot = split_plot(&rows, &betas, 1.0, 5.0);
         plot.caption.push(format!(
-            "Values: the table of docs/split.md (stir run scenarios/split.toml, 4·10⁵ chains \
-             per point), {} points as printed there; D_entr is a quadrature (no error bar).",
+            "Values: the table of docs/split.md (stir run scenarios/split.toml, each point to 2% \
+             of D_total), {} points as printed there; D_entr is a quadrature (no error bar).",
             rows.len()
         ));
         let svg = stir::output::panels_svg(&plot).map_err(|e| format!("{output}: {e}"))?;
