@@ -125,6 +125,44 @@ fn unused_flags(m: &ModelArgs) -> Result<(), FlagError> {
     }
 }
 
+/// `stir split --out DIR`: the split with a journal of its blocks, written as an output set
+/// (split.csv, scene.toml), resumable and sharded with --shard.
+fn split_journaled(
+    a: &SplitArgs,
+    scene: &stir::scene::Scene,
+    cfg: &SplitConfig,
+    work: &stir::cost::WorkEstimate,
+    dir: &std::path::Path,
+) -> Result<stir::estimate::split::SplitResult> {
+    let quiet = a.model.exec.quiet;
+    let opts = super::run::journal_options(scene, quiet, &a.journal);
+    let configs = [cfg.clone()];
+    stir::ops::split_header(scene, &configs, &opts)?;
+    let mut out = OutputSet::open_with(dir, a.folder.overwrite)?;
+    super::announce(work, cfg.exec.threads, quiet);
+    super::run::catch_signals();
+    let label = super::run::shard_label("split", a.journal.shard);
+    let p = Progress::new(&label, "blocks", stir::cost::stop_blocks(&cfg.stop), quiet);
+    let file = (out.dir(), stir::ops::journal::JOURNAL_FILE);
+    let run = stir::ops::run_split_journaled(scene, &configs, file, &opts, &p)?;
+    p.finish();
+    super::run::report_journal(&run, "blocks", quiet);
+    if run.interrupted {
+        return Err(super::run::interrupted_estimate(dir).into());
+    }
+    let r = run
+        .result
+        .into_iter()
+        .next()
+        .context("the split gave no result")?;
+    out.write(
+        "split.csv",
+        &split_csv(&[SplitRow::new(cfg, &r)], scene.units)?,
+    )?;
+    super::run::commit_with_scene(out, scene)?;
+    Ok(r)
+}
+
 /// `stir split`.
 pub fn cmd_split(a: SplitArgs) -> Result<()> {
     unused_flags(&a.model)?;
@@ -143,43 +181,14 @@ pub fn cmd_split(a: SplitArgs) -> Result<()> {
     cfg.capture = capture_flags(&a, &cfg)?;
     let work = stir::cost::estimate_split(&cfg, 1);
     super::gate(&work, a.model.exec.force, "command line")?;
-    let progress = |label: &str| {
-        let blocks = stir::cost::stop_blocks(&cfg.stop);
-        Progress::new(label, "blocks", blocks, quiet)
-    };
     let r = match dir {
-        Some(dir) => {
-            let opts = super::run::journal_options(&scene, quiet, &a.journal);
-            let configs = [cfg.clone()];
-            stir::ops::split_header(&scene, &configs, &opts)?;
-            let mut out = OutputSet::open_with(dir, a.folder.overwrite)?;
-            super::announce(&work, cfg.exec.threads, quiet);
-            super::run::catch_signals();
-            let p = progress(&super::run::shard_label("split", shard));
-            let file = (out.dir(), stir::ops::journal::JOURNAL_FILE);
-            let run = stir::ops::run_split_journaled(&scene, &configs, file, &opts, &p)?;
-            p.finish();
-            super::run::report_journal(&run, "blocks", quiet);
-            if run.interrupted {
-                return Err(super::run::interrupted_estimate(dir).into());
-            }
-            let r = run
-                .result
-                .into_iter()
-                .next()
-                .context("the split gave no result")?;
-            out.write(
-                "split.csv",
-                &split_csv(&[SplitRow::new(&cfg, &r)], scene.units)?,
-            )?;
-            super::run::commit_with_scene(out, &scene)?;
-            r
-        }
+        Some(dir) => split_journaled(&a, &scene, &cfg, &work, dir)?,
         None => {
             super::announce(&work, cfg.exec.threads, quiet);
-            let p = progress("split");
+            let blocks = stir::cost::stop_blocks(&cfg.stop);
+            let p = Progress::new("split", "blocks", blocks, quiet);
             let d = stir::driver::Driver::new(cfg.exec.threads)?.progress(&p);
-            d.expect(stir::cost::stop_blocks(&cfg.stop));
+            d.expect(blocks);
             let r = estimate_split_on(&cfg, &d, 0);
             p.finish();
             r
