@@ -17,6 +17,7 @@
 //! valid SVG with its axes and a "no data" note.
 
 use std::io;
+use std::ops::Range;
 
 /// A point of a series: `(x, y, σ_y)`, with `σ_y` the standard error drawn as a `±σ_y` bar
 /// (0 or non-finite: no bar).
@@ -164,69 +165,9 @@ pub fn msd_svg(plot: &MsdPlot) -> io::Result<String> {
             f.d.is_finite() && f.intercept.is_finite() && f.t_min.is_finite() && f.t_max.is_finite()
         });
         if let Some(f) = fit {
-            // The window as drawn: cut to the x range (a log axis starts above 0).
-            let (a, b) = (f.t_min.max(xr.start), f.t_max.min(xr.end));
-            if a < b {
-                band = Some(a..b);
-                entries.push(Entry {
-                    key: Key::Patch,
-                    label: format!(
-                        "fit window t ∈ [{}, {}]",
-                        fmt_num(f.t_min),
-                        fmt_num(f.t_max)
-                    ),
-                });
-                let pts: Vec<(f64, f64)> = log_space(a..b, 40)
-                    .map(|t| (t, f.intercept + 6.0 * f.d * t))
-                    .filter(|&(_, y)| y.is_finite() && y > 0.0)
-                    .collect();
-                if pts.len() >= 2 {
-                    ys.extend(pts.iter().map(|p| p.1));
-                    let d = match f.d_stderr {
-                        Some(s) if s.is_finite() => fmt_pm(f.d, s),
-                        _ => format!("{} (σ unknown: one realization)", fmt_num(f.d)),
-                    };
-                    let label = format!("fit c + 6 D t: D = {d} {}", plot.d_unit);
-                    curves.push(Curve {
-                        pts,
-                        color: FIT_COLOR,
-                        dash: Dash::Solid,
-                        width: FIT_W,
-                        on_top: true,
-                        label,
-                    });
-                }
-            }
+            band = fit_window(&f, &xr, &plot.d_unit, &mut entries, &mut curves, &mut ys);
         }
-        let ref_styles = [(REF_COLORS[0], Dash::Dashed), (REF_COLORS[1], Dash::Dotted)];
-        for (i, r) in plot
-            .references
-            .iter()
-            .filter(|r| r.d.is_finite() && r.d > 0.0)
-            .enumerate()
-        {
-            let (color, dash) = ref_styles[i % ref_styles.len()];
-            // A straight line on log–log axes: its two ends, so the dashes are not broken by
-            // pixel rounding at intermediate vertices.
-            let pts = vec![
-                (xr.start, 6.0 * r.d * xr.start),
-                (xr.end, 6.0 * r.d * xr.end),
-            ];
-            ys.extend([6.0 * r.d * xr.start, 6.0 * r.d * xr.end]);
-            curves.push(Curve {
-                pts,
-                color,
-                dash,
-                width: REF_W,
-                on_top: false,
-                label: format!(
-                    "6 {s} t ({s} = {} {})",
-                    fmt_num(r.d),
-                    plot.d_unit,
-                    s = r.symbol
-                ),
-            });
-        }
+        curves.extend(reference_lines(plot, &xr, &mut ys));
     }
     // Legend order: data, fit window, fit line, references.
     entries.extend(curves.iter().map(Entry::of_curve));
@@ -251,6 +192,87 @@ pub fn msd_svg(plot: &MsdPlot) -> io::Result<String> {
         entries,
         caption: &caption,
     })
+}
+
+/// The fit's window (cut to the x range `xr`: a log axis starts above 0) and its line
+/// `c + 6 D t` over it: the window's legend entry into `entries`, the line into `curves`, its
+/// values into `ys`; returns the window as drawn, if any of it is in range.
+fn fit_window(
+    f: &MsdFit,
+    xr: &Range<f64>,
+    d_unit: &str,
+    entries: &mut Vec<Entry>,
+    curves: &mut Vec<Curve>,
+    ys: &mut Vec<f64>,
+) -> Option<Range<f64>> {
+    let (a, b) = (f.t_min.max(xr.start), f.t_max.min(xr.end));
+    if a >= b {
+        return None;
+    }
+    entries.push(Entry {
+        key: Key::Patch,
+        label: format!(
+            "fit window t ∈ [{}, {}]",
+            fmt_num(f.t_min),
+            fmt_num(f.t_max)
+        ),
+    });
+    let pts: Vec<(f64, f64)> = log_space(a..b, 40)
+        .map(|t| (t, f.intercept + 6.0 * f.d * t))
+        .filter(|&(_, y)| y.is_finite() && y > 0.0)
+        .collect();
+    if pts.len() >= 2 {
+        ys.extend(pts.iter().map(|p| p.1));
+        let d = match f.d_stderr {
+            Some(s) if s.is_finite() => fmt_pm(f.d, s),
+            _ => format!("{} (σ unknown: one realization)", fmt_num(f.d)),
+        };
+        let label = format!("fit c + 6 D t: D = {d} {d_unit}");
+        curves.push(Curve {
+            pts,
+            color: FIT_COLOR,
+            dash: Dash::Solid,
+            width: FIT_W,
+            on_top: true,
+            label,
+        });
+    }
+    Some(a..b)
+}
+
+/// The reference lines `6 D t` of `plot` across the x range `xr`, their values into `ys`.
+fn reference_lines(plot: &MsdPlot, xr: &Range<f64>, ys: &mut Vec<f64>) -> Vec<Curve> {
+    let ref_styles = [(REF_COLORS[0], Dash::Dashed), (REF_COLORS[1], Dash::Dotted)];
+    let mut curves = Vec::new();
+    for (i, r) in plot
+        .references
+        .iter()
+        .filter(|r| r.d.is_finite() && r.d > 0.0)
+        .enumerate()
+    {
+        let (color, dash) = ref_styles[i % ref_styles.len()];
+        // A straight line on log–log axes: its two ends, so the dashes are not broken by
+        // pixel rounding at intermediate vertices.
+        let pts = vec![
+            (xr.start, 6.0 * r.d * xr.start),
+            (xr.end, 6.0 * r.d * xr.end),
+        ];
+        ys.extend([6.0 * r.d * xr.start, 6.0 * r.d * xr.end]);
+        curves.push(Curve {
+            pts,
+            color,
+            dash,
+            width: REF_W,
+            on_top: false,
+            label: format!(
+                "6 {s} t ({s} = {} {})",
+                fmt_num(r.d),
+                plot.d_unit,
+                s = r.symbol
+            ),
+        });
+    }
+    curves
 }
 
 /// The SVG of `plot`: each series with `±σ` bars and its style, the horizontal reference

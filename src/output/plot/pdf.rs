@@ -50,12 +50,20 @@ fn ok(x: f64, y: f64) -> bool {
     x.is_finite() && y.is_finite() && x > 0.0 && y > 0.0
 }
 
-/// The SVG text of `plot`.
-pub fn pdf_svg(plot: &PdfPlot) -> io::Result<String> {
-    let good = |c: &PdfCurve| -> Vec<Point> {
-        c.points.iter().copied().filter(|p| ok(p.0, p.1)).collect()
-    };
-    let sigma = |c: &PdfCurve| (c.sigma.is_finite() && c.sigma > 0.0).then_some(c.sigma);
+/// The curve's points that a log–log chart can show.
+fn good(c: &PdfCurve) -> Vec<Point> {
+    c.points.iter().copied().filter(|p| ok(p.0, p.1)).collect()
+}
+
+/// The curve's σ, when it has a Gaussian.
+fn sigma(c: &PdfCurve) -> Option<f64> {
+    (c.sigma.is_finite() && c.sigma > 0.0).then_some(c.sigma)
+}
+
+/// One series per curve, markers only (the dashed line of each time is its Gaussian), without
+/// the points left of `x_cut` (three decades below the widest Gaussian: the tails are the
+/// subject); with the number of points left out and `x_cut`.
+fn pdf_series(plot: &PdfPlot) -> (Vec<Series>, usize, Option<f64>) {
     let s_max = plot.curves.iter().filter_map(sigma).fold(0.0, f64::max);
     let x_max = plot
         .curves
@@ -63,13 +71,12 @@ pub fn pdf_svg(plot: &PdfPlot) -> io::Result<String> {
         .flat_map(good)
         .map(|p| p.0)
         .fold(None, |m: Option<f64>, x| Some(m.map_or(x, |m| m.max(x))));
-    // The tails are the subject: start three decades below the widest Gaussian.
     let x_cut = x_max
         .filter(|_| s_max > 0.0)
         .map(|xm| (1e-3 * s_max).min(xm / 10.0));
     let gaussians = plot.curves.iter().filter(|c| sigma(c).is_some()).count();
     let mut left_out = 0;
-    let series: Vec<Series> = plot
+    let series = plot
         .curves
         .iter()
         .enumerate()
@@ -89,7 +96,6 @@ pub fn pdf_svg(plot: &PdfPlot) -> io::Result<String> {
             Series {
                 label,
                 points,
-                // Markers only: the dashed line of each time is its Gaussian.
                 style: Style {
                     dash: Dash::None,
                     ..Style::auto(i)
@@ -97,6 +103,67 @@ pub fn pdf_svg(plot: &PdfPlot) -> io::Result<String> {
             }
         })
         .collect();
+    (series, left_out, x_cut)
+}
+
+/// Each curve's Gaussian of its σ, dashed in its series' colour within the axes `xr`, `yr`,
+/// and their one legend entry (none without a Gaussian).
+fn gaussians(
+    plot: &PdfPlot,
+    series: &[Series],
+    xr: &Range<f64>,
+    yr: &Range<f64>,
+) -> (Vec<Curve>, Option<Entry>) {
+    let mut curves = Vec::new();
+    for (c, s) in plot.curves.iter().zip(series) {
+        let Some(sd) = sigma(c) else { continue };
+        let pts: Vec<(f64, f64)> = log_space(xr.clone(), 200)
+            .map(|x| (x, half_gauss(x, sd)))
+            .filter(|&(x, y)| ok(x, y) && yr.contains(&y))
+            .collect();
+        curves.push(Curve {
+            pts,
+            color: s.style.rgb(),
+            dash: Dash::Dashed,
+            width: MODEL_W,
+            on_top: false,
+            label: String::new(),
+        });
+    }
+    let count = plot.curves.iter().filter(|c| sigma(c).is_some()).count();
+    if count == 0 {
+        return (curves, None);
+    }
+    // One Gaussian: its own colour and σ; several: grey, "each in its time's colour".
+    let first = plot
+        .curves
+        .iter()
+        .zip(series)
+        .find(|c| sigma(c.0).is_some());
+    let (label, color) = match first {
+        Some((c, s)) if count == 1 => (
+            format!("Gaussian of σ = {}", fmt_num(c.sigma)),
+            s.style.rgb(),
+        ),
+        _ => (
+            "Gaussian of the same σ_x (its colour)".to_string(),
+            REF_COLORS[1],
+        ),
+    };
+    let entry = Entry {
+        key: Key::Line {
+            color,
+            dash: Dash::Dashed,
+            width: MODEL_W,
+        },
+        label,
+    };
+    (curves, Some(entry))
+}
+
+/// The SVG text of `plot`.
+pub fn pdf_svg(plot: &PdfPlot) -> io::Result<String> {
+    let (series, left_out, x_cut) = pdf_series(plot);
     let mut drawn = prepare(&series, true, true);
     let xr = axis_range(drawn.iter().flat_map(|s| s.bars.iter().map(|b| b.0)), true);
     // The range of the points and their upper bars: a bar reaching 0 is cut at the axis.
@@ -119,47 +186,9 @@ pub fn pdf_svg(plot: &PdfPlot) -> io::Result<String> {
     let mut curves = Vec::new();
     let mut entries: Vec<Entry> = drawn.iter().map(Entry::of_series).collect();
     if !drawn.is_empty() {
-        for (c, s) in plot.curves.iter().zip(&series) {
-            let Some(sd) = sigma(c) else { continue };
-            let pts: Vec<(f64, f64)> = log_space(xr.clone(), 200)
-                .map(|x| (x, half_gauss(x, sd)))
-                .filter(|&(x, y)| ok(x, y) && yr.contains(&y))
-                .collect();
-            curves.push(Curve {
-                pts,
-                color: s.style.rgb(),
-                dash: Dash::Dashed,
-                width: MODEL_W,
-                on_top: false,
-                label: String::new(),
-            });
-        }
-        if gaussians > 0 {
-            // One Gaussian: its own colour and σ; several: grey, "each in its time's colour".
-            let (label, color) = match plot
-                .curves
-                .iter()
-                .zip(&series)
-                .find(|c| sigma(c.0).is_some())
-            {
-                Some((c, s)) if gaussians == 1 => (
-                    format!("Gaussian of σ = {}", fmt_num(c.sigma)),
-                    s.style.rgb(),
-                ),
-                _ => (
-                    "Gaussian of the same σ_x (its colour)".to_string(),
-                    REF_COLORS[1],
-                ),
-            };
-            entries.push(Entry {
-                key: Key::Line {
-                    color,
-                    dash: Dash::Dashed,
-                    width: MODEL_W,
-                },
-                label,
-            });
-        }
+        let (gauss, entry) = gaussians(plot, &series, &xr, &yr);
+        curves = gauss;
+        entries.extend(entry);
         if let Some(line) = plot.power_anchor.and_then(|a| power_line(a, &xr, &yr)) {
             let var = plot.x_label.split_whitespace().next().unwrap_or("x");
             let c = Curve {
