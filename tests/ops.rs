@@ -273,7 +273,9 @@ fn a_truncated_or_corrupt_last_record_is_dropped_and_redone() {
         let err = text(&r.stderr);
         assert!(r.status.success(), "{what}: {err}");
         assert!(
-            err.contains("the journal's last record was dropped and is redone")
+            err.contains(&format!("{}: ", dir.join(JOURNAL_FILE).display()))
+                && err.contains("that last record (")
+                && err.contains("bytes) was dropped and is redone")
                 && err.contains(word),
             "{what}: {err}"
         );
@@ -284,6 +286,54 @@ fn a_truncated_or_corrupt_last_record_is_dropped_and_redone() {
         assert_eq!(journaled(&dir), (REALIZATIONS, None), "{what}");
         assert_identical(&dir, what);
     }
+}
+
+/// A flipped byte in a record in the middle of the journal: that record and every one after it
+/// are dropped (the writer appends after the valid prefix), the message counts them (the issue
+/// found "the last record was dropped" for 79 of 156), they are redone, and the outputs are
+/// the uninterrupted run's.
+#[test]
+fn a_corrupt_record_mid_journal_is_counted_with_those_after_it_and_redone() {
+    let full = std::fs::read(whole().join(JOURNAL_FILE)).unwrap();
+    // The frames' starts, walked by their length fields (8 bytes of magic, then the header).
+    let mut starts = Vec::new();
+    let mut at = 8;
+    while at < full.len() {
+        starts.push(at);
+        at += 12 + u32::from_le_bytes(full[at..at + 4].try_into().unwrap()) as usize;
+    }
+    assert_eq!(
+        starts.len(),
+        1 + REALIZATIONS,
+        "header and one frame a realization"
+    );
+    let bad = 1 + REALIZATIONS / 3;
+    let mut bytes = full.clone();
+    bytes[starts[bad] + 40] ^= 0x02;
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("mid");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join(JOURNAL_FILE), &bytes).unwrap();
+    let kept = bad - 1;
+    let lost = REALIZATIONS - kept;
+    let r = resume(&dir, &[]);
+    let err = text(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    let wanted = format!(
+        "{}: the frame at offset {} fails its check (corrupt); {lost} records from offset {} to \
+         the end ({} bytes) were dropped and are redone",
+        dir.join(JOURNAL_FILE).display(),
+        starts[bad],
+        starts[bad],
+        full.len() - starts[bad]
+    );
+    assert!(err.contains(&wanted), "{wanted}\nnot in\n{err}");
+    assert!(
+        err.contains(&format!("resuming: {kept} realizations")),
+        "{err}"
+    );
+    assert_eq!(journaled(&dir), (REALIZATIONS, None));
+    assert_identical(&dir, "a corrupt record mid-journal");
 }
 
 /// `--resume` with the journal of another scene, or of the same scene with another seed, is

@@ -127,7 +127,7 @@ pub fn shard_label(label: &str, shard: Option<Shard>) -> String {
 /// Say on standard error what a journaled estimate found in its journal.
 pub fn report_journal<R>(run: &stir::ops::Journaled<R>, units: &str, quiet: bool) {
     if let Some(why) = &run.dropped {
-        eprintln!("stir: the journal's last record was dropped and is redone: {why}");
+        eprintln!("stir: {why}");
     }
     if run.resumed > 0 && !quiet {
         eprintln!("stir: resuming: {} {units} from the journal", run.resumed);
@@ -188,7 +188,7 @@ pub fn cmd_run(a: RunArgs) -> Result<()> {
         let o = m.run(&scene, out.dir(), &opts, &progress)?;
         progress.finish();
         if let Some(why) = &o.dropped {
-            eprintln!("stir: the journal's last record was dropped and is redone: {why}");
+            eprintln!("stir: {why}");
         }
         if o.resumed > 0 && !a.quiet {
             eprintln!(

@@ -138,7 +138,9 @@ pub struct Loaded<T> {
     pub entries: Vec<Entry<T>>,
     /// Length of the valid prefix of the file (bytes).
     pub valid_len: u64,
-    /// Why the tail after `valid_len` was dropped (a torn or corrupt last record), if it was.
+    /// Why the tail after `valid_len` was dropped (a torn or corrupt record), and how many
+    /// records it held, if it was: "the frame at offset 30739 fails its check (corrupt); 13
+    /// records from offset 30739 to the end (34938 bytes) were dropped and are redone".
     pub dropped: Option<String>,
 }
 
@@ -236,6 +238,61 @@ fn next_frame(bytes: &[u8], at: usize) -> Result<Option<(&[u8], usize)>, String>
     Ok(Some((payload, at + FRAME_HEAD + len as usize)))
 }
 
+/// What was dropped from offset `at` on, where the first frame is bad for reason `why`: the
+/// records dropped, counted by walking the frames' lengths from `at` when every frame after
+/// the bad one passes its check (a torn last frame aside); otherwise the bytes alone.
+/// `largest`: the longest valid record frame before `at` (bytes), to judge whether a tail
+/// whose first frame runs past the end is one torn record or a damaged length.
+fn describe_tail(bytes: &[u8], at: usize, why: &str, largest: usize) -> String {
+    let tail = bytes.len() - at;
+    let redone = |n: usize| match n {
+        1 => format!("{why}; that last record ({tail} bytes) was dropped and is redone"),
+        n => format!(
+            "{why}; {n} records from offset {at} to the end ({tail} bytes) were dropped and are \
+             redone"
+        ),
+    };
+    let uncounted = || {
+        format!(
+            "{why}; the {tail} bytes from offset {at} to the end were dropped and are redone \
+             (the records among them cannot be counted)"
+        )
+    };
+    // The bad frame's own extent, when its length fits in the file.
+    let head = |p: usize| -> Option<usize> {
+        let rest = bytes.get(p..)?;
+        let len = u32::from_le_bytes(rest.get(0..4)?.try_into().ok()?) as usize;
+        (rest.len() >= FRAME_HEAD && len <= rest.len() - FRAME_HEAD).then_some(FRAME_HEAD + len)
+    };
+    let Some(first) = head(at) else {
+        // Torn: its length runs past the end (or its head is cut). One record unless the tail is
+        // longer than a record can be, when the length itself is damaged.
+        return if largest == 0 || tail <= 2 * largest {
+            redone(1)
+        } else {
+            uncounted().replacen("(torn)", "(torn, or its length is damaged)", 1)
+        };
+    };
+    let mut n = 1;
+    let mut p = at + first;
+    while p < bytes.len() {
+        match next_frame(bytes, p) {
+            Ok(Some((_, next))) => {
+                n += 1;
+                p = next;
+            }
+            // A torn last frame counts as one more record once a checked frame has shown that
+            // the walk is in step (else the bad frame's own length may be what is damaged).
+            Err(w) if n > 1 && w.ends_with("(torn)") && head(p).is_none() => {
+                n += 1;
+                break;
+            }
+            _ => return uncounted(),
+        }
+    }
+    redone(n)
+}
+
 /// Read the journal at `path`. `Ok(None)` when there is none.
 pub fn read<T: DeserializeOwned>(path: &Path) -> Result<Option<Loaded<T>>, JournalError> {
     let mut bytes = Vec::new();
@@ -269,6 +326,10 @@ pub fn read<T: DeserializeOwned>(path: &Path) -> Result<Option<Loaded<T>>, Journ
     let mut entries: Vec<Entry<T>> = Vec::new();
     let mut seen = std::collections::BTreeSet::new();
     let mut dropped = None;
+    // The longest record frame read so far, and where the next one starts: to judge whether a
+    // torn tail can be one record.
+    let mut largest = 0usize;
+    let mut frame_start = at;
     loop {
         match next_frame(&bytes, at) {
             Ok(None) => break,
@@ -280,17 +341,18 @@ pub fn read<T: DeserializeOwned>(path: &Path) -> Result<Option<Loaded<T>>, Journ
                     at = next;
                 }
                 Err(e) => {
-                    dropped = Some(format!(
-                        "the record at offset {at} does not parse ({e}) (corrupt)"
-                    ));
+                    let why = format!("the record at offset {at} does not parse ({e}) (corrupt)");
+                    dropped = Some(describe_tail(&bytes, at, &why, largest));
                     break;
                 }
             },
             Err(why) => {
-                dropped = Some(why);
+                dropped = Some(describe_tail(&bytes, at, &why, largest));
                 break;
             }
         }
+        largest = largest.max(at - frame_start);
+        frame_start = at;
     }
     Ok(Some(Loaded {
         header,
@@ -491,6 +553,69 @@ mod tests {
         let l = read::<Vec<f64>>(&p).unwrap().unwrap();
         let idx: Vec<u64> = l.entries.iter().map(|e| e.index).collect();
         assert_eq!((idx, l.dropped), (vec![2, 0, 3], None));
+    }
+
+    /// A damaged record before the last: it and every record after it are dropped, and the
+    /// message counts them; a damaged length, which hides where the records are, is said so.
+    #[test]
+    fn a_damaged_record_inside_says_how_many_records_are_dropped() {
+        let tmp = tempfile::tempdir().unwrap();
+        let p = tmp.path().join(JOURNAL_FILE);
+        let mut w = JournalWriter::create(&p, &header()).unwrap();
+        let mut starts = Vec::new();
+        for i in 0..10 {
+            starts.push(w.len() as usize);
+            w.append(&entry(i)).unwrap();
+        }
+        drop(w);
+        let bytes = fs::read(&p).unwrap();
+        let read_with = |b: &[u8]| {
+            fs::write(&p, b).unwrap();
+            read::<Vec<f64>>(&p).unwrap().unwrap()
+        };
+        // A flipped payload byte in record 3 of 10: 7 records from its offset on.
+        let mut b = bytes.clone();
+        b[starts[3] + FRAME_HEAD + 5] ^= 0x08;
+        let l = read_with(&b);
+        assert_eq!(l.entries.len(), 3);
+        let d = l.dropped.unwrap();
+        let tail = bytes.len() - starts[3];
+        let wanted = format!(
+            "fails its check (corrupt); 7 records from offset {} to the end ({tail} bytes)",
+            starts[3]
+        );
+        assert!(d.contains(&wanted), "{d}");
+        // …and with the last record torn as well: still 7.
+        let l = read_with(&b[..b.len() - 9]);
+        let d = l.dropped.unwrap();
+        assert!(d.contains("; 7 records from offset"), "{d}");
+        // A length byte of record 3 made huge: the records after it cannot be found.
+        let mut b = bytes.clone();
+        b[starts[3] + 3] ^= 0x10;
+        let d = read_with(&b).dropped.unwrap();
+        assert!(
+            d.contains("(torn, or its length is damaged)")
+                && d.contains(&format!("the {tail} bytes from offset {}", starts[3]))
+                && d.contains("cannot be counted"),
+            "{d}"
+        );
+        // A length made shorter lands inside the record: not counted either.
+        let mut b = bytes.clone();
+        b[starts[3]] ^= 0x04;
+        let d = read_with(&b).dropped.unwrap();
+        assert!(d.contains("cannot be counted"), "{d}");
+        // The last record alone.
+        let mut b = bytes.clone();
+        let n = b.len();
+        b[n - 2] ^= 0x01;
+        let d = read_with(&b).dropped.unwrap();
+        assert!(
+            d.contains(&format!(
+                "that last record ({} bytes) was dropped",
+                n - starts[9]
+            )),
+            "{d}"
+        );
     }
 
     #[test]

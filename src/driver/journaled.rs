@@ -29,7 +29,7 @@ pub fn open_journal<T: DeserializeOwned>(
             Some(l) => Ok((
                 l.entries,
                 JournalWriter::append_to(path, l.valid_len)?,
-                l.dropped,
+                l.dropped.map(|d| format!("{}: {d}", path.display())),
             )),
             None => Ok((Vec::new(), JournalWriter::create(path, head)?, None)),
         }
@@ -54,7 +54,8 @@ pub struct Opened<S> {
     /// The units of the header's range already journaled, by index (for
     /// `super::Driver::resume`).
     pub done: BTreeMap<u64, S>,
-    /// Why the journal's tail was dropped (a torn or corrupt last record), if it was.
+    /// The journal's path, why its tail was dropped (a torn or corrupt record) and how many
+    /// records it held, if it was (`journal::Loaded::dropped`).
     pub dropped: Option<String>,
 }
 

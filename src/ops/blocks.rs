@@ -57,7 +57,8 @@ pub struct Journaled<R> {
     pub interrupted: bool,
     /// Units taken from the journal.
     pub resumed: u64,
-    /// Why the journal's tail was dropped, if it was.
+    /// The journal's path, why its tail was dropped and redone and how many records it held,
+    /// if it was (`crate::driver::journal::Loaded::dropped`).
     pub dropped: Option<String>,
 }
 

@@ -31,7 +31,8 @@ pub struct Outcome {
     pub interrupted: bool,
     /// Units taken from its journal (realizations or blocks).
     pub resumed: u64,
-    /// Why its journal's tail was dropped and redone, if it was.
+    /// The journal's path, why its tail was dropped and redone and how many records it held,
+    /// if it was (`crate::driver::journal::Loaded::dropped`).
     pub dropped: Option<String>,
     /// For a measure that stages partial outputs ([`Measure::stages_partial`]): the units its
     /// result holds and the units planned.

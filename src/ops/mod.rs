@@ -126,7 +126,8 @@ pub struct JournaledRun {
     pub interrupted: bool,
     /// Realizations taken from the journal.
     pub resumed: u64,
-    /// Why the journal's tail was dropped (a torn or corrupt last record), if it was.
+    /// The journal's path, why its tail was dropped and redone and how many records it held,
+    /// if it was (`crate::driver::journal::Loaded::dropped`).
     pub dropped: Option<String>,
 }
 
