@@ -148,6 +148,49 @@ fn bad_split_capture_flags_fail_with_the_flag_named() {
     assert_flag_refusals(&["split", "--beta", "2", "--samples", "10"], cases);
 }
 
+/// `--seed` beyond 2⁶³ − 1 (issue 23 D: clap said "too large for an integer count"): every
+/// command that takes it refuses it with the seeds' range, the range of `run.seed` (a
+/// negative seed gets the scene's rule); the largest seed runs.
+#[test]
+fn a_seed_beyond_two_to_the_63_is_refused_with_the_range_of_seeds() {
+    let range = "a seed is an integer in [0, 9223372036854775807]";
+    let quick = ["--samples", "1e4"];
+    let scene = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/ops/engine.toml");
+    for prefix in [
+        &["drr", quick[0], quick[1]][..],
+        &["scan", quick[0], quick[1], "--points", "2"],
+        &["split", "--beta", "2", "--samples", "10"],
+        &["pdf", "--t", "100"],
+        &["run", scene],
+        &["cost", scene],
+    ] {
+        let cases: &[(&[&str], &[&str])] = &[
+            (
+                &["--seed", "18446744073709551615"],
+                &["--seed", "18446744073709551615 is too large", range],
+            ),
+            (
+                &["--seed", "1e300"],
+                &["--seed", "1e300 is too large", range],
+            ),
+            (
+                &["--seed", "-1"],
+                &["--seed = -1", "must be an integer ≥ 0"],
+            ),
+        ];
+        assert_flag_refusals(prefix, cases);
+    }
+    let out = Command::new(env!("CARGO_BIN_EXE_stir"))
+        .args(["drr", "--samples", "1e4", "--seed", "9223372036854775807"])
+        .output()
+        .expect("the stir binary runs");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 /// Each case (`prefix` then its flags) exits with code 2 before any work: one clean
 /// `error: ` line holding every expected fragment, nothing on stdout. All failures are
 /// reported together.

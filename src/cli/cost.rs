@@ -38,7 +38,7 @@ pub struct CostArgs {
     #[arg(long, default_value_t = 1, value_parser = parse_count, allow_hyphen_values = true)]
     threads: i64,
     /// Override the scene's seed.
-    #[arg(long, value_parser = parse_count, allow_hyphen_values = true)]
+    #[arg(long, value_parser = super::flags::parse_seed, allow_hyphen_values = true)]
     seed: Option<i64>,
     /// Wall time per method (s): each method's budget doubles while the next run is expected
     /// to fit (at least two budgets unless the first run alone takes longer).

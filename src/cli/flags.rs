@@ -61,8 +61,8 @@ pub struct ModelArgs {
     /// Correlation lags in the long-time value: auto or a number.
     #[arg(long, default_value = "auto", value_parser = parse_chain, allow_hyphen_values = true)]
     pub chain: RawChain,
-    /// Master seed.
-    #[arg(long, allow_hyphen_values = true, value_parser = parse_count)]
+    /// Master seed (an integer in [0, 2⁶³ − 1]).
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_seed)]
     pub seed: Option<i64>,
     /// Worker threads (0 = all cores).
     #[arg(long, allow_hyphen_values = true, value_parser = parse_count)]
@@ -116,6 +116,29 @@ pub fn parse_count(s: &str) -> Result<i64, String> {
         }
         _ => Err(format!("{t:?} is not an integer (forms: 1000000, 1e6)")),
     }
+}
+
+/// A seed (`--seed`): an integer as [`parse_count`] reads it, refused above
+/// [`stir::scene::validate::MAX_SEED`] (2⁶³ − 1, the largest `run.seed` a scene can hold) with
+/// the seeds' range; a negative one goes on to the scene's rule (`≥ 0`), as `run.seed`'s.
+pub fn parse_seed(s: &str) -> Result<i64, String> {
+    let max = stir::scene::validate::MAX_SEED;
+    parse_count(s).map_err(|e| {
+        let t = s.trim();
+        match t.parse::<f64>() {
+            // Beyond parse_count's integers (a 300-digit one printed short).
+            Ok(x) if x >= 9.2e18 => format!(
+                "{} is too large: a seed is an integer in [0, {max}] (2⁶³ − 1, the largest \
+                 run.seed a scene can hold)",
+                if t.len() <= 24 {
+                    t.to_string()
+                } else {
+                    stir::numfmt::short(x)
+                }
+            ),
+            _ => e,
+        }
+    })
 }
 
 /// A number that may carry its unit (`20um/s`); the unit is checked in validation, under the

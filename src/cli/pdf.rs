@@ -80,8 +80,8 @@ pub struct PdfArgs {
     /// Samples per output time (default 2e5).
     #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_count)]
     samples: Option<i64>,
-    /// Master seed.
-    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_count)]
+    /// Master seed (an integer in [0, 2⁶³ − 1]).
+    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_seed)]
     seed: Option<i64>,
     /// Worker threads (0 = all cores).
     #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_count)]

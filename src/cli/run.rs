@@ -25,7 +25,7 @@ pub struct RunArgs {
     #[arg(long)]
     out: Option<PathBuf>,
     /// Override the scene's seed.
-    #[arg(long, value_parser = parse_count, allow_hyphen_values = true)]
+    #[arg(long, value_parser = super::flags::parse_seed, allow_hyphen_values = true)]
     seed: Option<i64>,
     /// Override the scene's thread count (0 = all cores).
     #[arg(long, value_parser = parse_count, allow_hyphen_values = true)]

@@ -73,6 +73,7 @@ pub fn parse_raw(text: &str, file_label: &str) -> Result<RawScene, SceneError> {
             Some(names) if message == WANTED_STRING => format!("{message}: {names}"),
             _ => message,
         };
+        let message = too_large_integer(&message, &path).unwrap_or(message);
         SceneError::Shape {
             file: file_label.to_string(),
             line,
@@ -201,6 +202,31 @@ fn explain(msg: &str) -> (Option<String>, String) {
 }
 
 const WANTED_STRING: &str = "wrong type, expected a string";
+
+/// An integer beyond TOML's 64 bits, which serde reports as `invalid value: found integer `N`,
+/// expected an integer` (above 2⁶³ − 1) or `wrong type: found integer `N` as i128, …` (below
+/// −2⁶³): said so, with the key's range where the validator cannot say it (`run.seed`).
+fn too_large_integer(message: &str, path: &[String]) -> Option<String> {
+    let rest = message
+        .strip_prefix("invalid value: found integer `")
+        .or_else(|| message.strip_prefix("wrong type: found integer `"))?;
+    let (n, tail) = rest.split_once('`')?;
+    if !tail.ends_with(", expected an integer") || n.parse::<f64>().is_err() {
+        return None;
+    }
+    let range = match path.join(".").as_str() {
+        "run.seed" => format!(
+            "; a seed is an integer in [0, {}]",
+            super::validate::MAX_SEED
+        ),
+        _ => String::new(),
+    };
+    Some(format!(
+        "{n} is out of range: scene integers are TOML's, in [{}, {}] (±2⁶³){range}",
+        i64::MIN,
+        i64::MAX
+    ))
+}
 
 /// The names a string-valued key accepts, for messages.
 fn allowed_names(path: &[String]) -> Option<&'static str> {

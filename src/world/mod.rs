@@ -49,7 +49,7 @@ pub fn soa(n: usize) -> Soa {
 /// Each (swimmer, tracer) pair stores its run-start position (24 bytes; 48 with the antipodal
 /// stamp); above this many pairs per box the run is refused rather than exhausting memory
 /// (each worker thread holds one box).
-pub const MAX_PAIRS: u64 = 10_000_000;
+pub const MAX_PAIRS: u64 = crate::scene::validate::MAX_PAIRS;
 
 /// Everything one realization needs, resolved once from the scene.
 #[derive(Debug, Clone)]

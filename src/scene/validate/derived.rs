@@ -27,9 +27,10 @@
 //!   above).
 //! - **MSD scale**: `6 (D_bulk + D_T) t_last` (length²) is at most [`MAX_MSD_SCALE`] = 1e100,
 //!   so that the squares summed in the error bars stay finite.
-//! - `n L³` is checked where the swimmer count is resolved (at most `MAX_SWIMMERS`).
+//! - `n L³` is checked where the swimmer count is resolved (at most `MAX_SWIMMERS`), and the
+//!   event engine's (swimmer, tracer) pairs per box are at most [`MAX_PAIRS`].
 
-use super::{Ctx, MAX_VOLUME_FRACTION};
+use super::{Ctx, MAX_PAIRS, MAX_VOLUME_FRACTION};
 use crate::scene::error::{Num, SceneError};
 use crate::scene::{Scene, SuspensionKey, Sweep};
 use crate::swimmer::RunLaw;
@@ -161,6 +162,7 @@ pub(super) fn check(c: &Ctx, scene: &Scene, explicit_times: bool) -> Result<(), 
     if let Some(sweep) = &scene.measures.scan {
         scan(c, sweep, a)?;
     }
+    pairs(c, scene)?;
     msd(c, scene, explicit_times)
 }
 
@@ -189,6 +191,63 @@ fn dilute(c: &Ctx, scene: &Scene, a: f64) -> Result<(), SceneError> {
     Ok(())
 }
 
+/// The suspension's key the scene gave (`suspension.swimmers`, `.density` or
+/// `.volume_fraction`) and its value as given.
+fn given(scene: &Scene) -> (&'static str, String) {
+    let n = scene.suspension.density;
+    match scene.suspension.given {
+        SuspensionKey::Swimmers => (
+            "suspension.swimmers",
+            scene.suspension.swimmers.unwrap_or(0).to_string(),
+        ),
+        SuspensionKey::Density => ("suspension.density", Num(n).to_string()),
+        SuspensionKey::VolumeFraction => (
+            "suspension.volume_fraction",
+            Num(n * 4.0 * std::f64::consts::PI / 3.0 * a3(scene.swimmer.radius)).to_string(),
+        ),
+    }
+}
+
+/// The event engine's (swimmer, tracer) pairs per box, each holding its own state, are at most
+/// [`MAX_PAIRS`] when an effect that moves tracers by swimmers is on (the far and near
+/// fields; thermal noise alone needs no pairs). Checked here so that the refusal names the
+/// file and the key that set the swimmer count (a density in a box gives `round(n L³)`
+/// swimmers), before the cost gate and any announcement; the engine's plan checks it again
+/// for effects added through the library.
+fn pairs(c: &Ctx, scene: &Scene) -> Result<(), SceneError> {
+    let fx = &scene.effects;
+    let Some(swimmers) = scene.suspension.swimmers else {
+        return Ok(());
+    };
+    if scene.measures.msd.is_none() || (fx.far_field.is_none() && fx.near_field.is_none()) {
+        return Ok(());
+    }
+    let pairs = swimmers.saturating_mul(scene.tracers);
+    if pairs <= MAX_PAIRS {
+        return Ok(());
+    }
+    let (key, value) = given(scene);
+    let count = match scene.suspension.given {
+        SuspensionKey::Swimmers => String::new(),
+        _ => format!(
+            "gives {swimmers} swimmers in the box L = {}, and ",
+            Num(scene.domain.side().unwrap_or(0.0))
+        ),
+    };
+    Err(c.value(
+        key,
+        value,
+        format!(
+            "{count}with tracers.count = {} that is {} (swimmer, tracer) pairs per box, above the \
+             limit {}: the event engine keeps each pair's state; use fewer tracers per box and \
+             more realizations, or fewer swimmers",
+            scene.tracers,
+            crate::numfmt::sig(pairs as f64, 3),
+            crate::numfmt::sig(MAX_PAIRS as f64, 3)
+        ),
+    ))
+}
+
 /// `D_bulk` in range, blaming the factor furthest from 1.
 fn d_bulk(c: &Ctx, scene: &Scene) -> Result<(), SceneError> {
     let sw = scene.swimmer;
@@ -200,17 +259,7 @@ fn d_bulk(c: &Ctx, scene: &Scene) -> Result<(), SceneError> {
     if (MIN_D_BULK..=MAX_D_BULK).contains(&d) {
         return Ok(());
     }
-    let (skey, sval) = match scene.suspension.given {
-        SuspensionKey::Swimmers => (
-            "suspension.swimmers",
-            scene.suspension.swimmers.unwrap_or(0).to_string(),
-        ),
-        SuspensionKey::Density => ("suspension.density", Num(n).to_string()),
-        SuspensionKey::VolumeFraction => (
-            "suspension.volume_fraction",
-            Num(n * 4.0 * std::f64::consts::PI / 3.0 * a3(sw.radius)).to_string(),
-        ),
-    };
+    let (skey, sval) = given(scene);
     // log10 of each factor's part in D_bulk.
     let factors = [
         (

@@ -35,6 +35,10 @@ pub const MAX_ABS_BETA: f64 = 1e6;
 pub const MAX_SWIMMERS: u64 = 1_000_000_000;
 /// Largest accepted `[tracers] count`.
 pub const MAX_TRACERS: u64 = 10_000_000;
+/// Largest number of (swimmer, tracer) pairs per box of an event-engine run with the far or
+/// near field: each pair stores its run-start position (24 bytes; 48 with the antipodal stamp),
+/// and each worker thread holds one box. `crate::world::MAX_PAIRS` is this bound.
+pub const MAX_PAIRS: u64 = 10_000_000;
 /// Largest accepted `volume_fraction` (the far-field model is a dilute-suspension model).
 pub const MAX_VOLUME_FRACTION: f64 = 0.1;
 /// Largest accepted `measure.drr.chain` lag count.
@@ -55,6 +59,9 @@ pub const DEFAULT_LOG_POINTS: usize = 30;
 /// thread holds a realization's state, and more threads than cores or realizations gain
 /// nothing.
 pub const MAX_THREADS: i64 = 1024;
+/// Largest `run.seed` and `--seed`: 2⁶³ − 1, the largest TOML integer, so that every seed a
+/// run uses can be written into its `scene.toml` and read back.
+pub const MAX_SEED: i64 = i64::MAX;
 
 /// Number density `n = Φ / ((4π/3) a³)` (1/length³) of volume fraction `Φ` of spheres of
 /// radius `a`. The one place this conversion is written, so that [`unvalidate`] can invert it.
@@ -171,7 +178,7 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
 
 /// `[run] seed, threads`.
 fn run(c: &Ctx, r: &RawRun) -> Result<RunSettings, SceneError> {
-    let seed = c.int("run.seed", r.seed.unwrap_or(1), 0, i64::MAX)? as u64;
+    let seed = c.int("run.seed", r.seed.unwrap_or(1), 0, MAX_SEED)? as u64;
     let threads = c.int("run.threads", r.threads.unwrap_or(0), 0, MAX_THREADS)? as usize;
     Ok(RunSettings { seed, threads })
 }
