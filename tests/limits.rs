@@ -195,6 +195,48 @@ fn names_that_leave_out_or_are_out_itself_are_refused() {
     }
 }
 
+/// A name longer than a folder name can be (issue 23 D: 255 characters passed and `stir cost`
+/// failed later on out/<name>-cost with "File name too long") is refused before anything is
+/// written, in bytes (130 × "µ" is 260 bytes); the longest name allowed, 250 bytes, runs.
+#[test]
+fn names_too_long_for_a_folder_are_refused_and_the_longest_runs() {
+    let tmp = tempfile::tempdir().unwrap();
+    let text = std::fs::read_to_string(repo("tests/golden/scenes/straight_antipodal.toml"))
+        .unwrap()
+        .replace("name = \"straight_antipodal\"", "name = NAME");
+    let scene = tmp.path().join("scene.toml");
+    for (name, shown) in [
+        ("a".repeat(255), "(255 characters, 255 bytes)"),
+        ("µ".repeat(130), "(130 characters, 260 bytes)"),
+    ] {
+        std::fs::write(&scene, text.replace("NAME", &format!("{name:?}"))).unwrap();
+        for cmd in ["run", "cost"] {
+            let o = stir(tmp.path(), &[cmd, "scene.toml"]);
+            assert_refused(
+                &o,
+                2,
+                &[
+                    "scene.toml: name = ",
+                    shown,
+                    "must be at most 250 bytes in UTF-8",
+                ],
+                &format!("{cmd} {shown}"),
+            );
+            assert_eq!(listing(tmp.path()), set(&["scene.toml"]), "{cmd} {shown}");
+        }
+    }
+    let longest = "b".repeat(250);
+    std::fs::write(&scene, text.replace("NAME", &format!("{longest:?}"))).unwrap();
+    let o = stir(tmp.path(), &["run", "scene.toml", "--quiet"]);
+    assert_eq!(o.code, Some(0), "{}", o.stderr);
+    assert!(tmp
+        .path()
+        .join("out")
+        .join(&longest)
+        .join("summary.csv")
+        .is_file());
+}
+
 #[test]
 fn work_beyond_the_limits_is_refused_before_anything_is_written() {
     let tmp = tempfile::tempdir().unwrap();

@@ -234,7 +234,7 @@ fn explicit_time_grids() {
     assert!((t[1] - 10.0).abs() < 1e-12);
     assert_eq!(t[2], 100.0);
     assert_eq!(
-        msd("duration = 100\ntimes = { log = [5, 5, 1] }").times,
+        msd("duration = 5\ntimes = { log = [5, 5, 1] }").times,
         vec![5.0]
     );
     assert_eq!(
@@ -394,10 +394,19 @@ proptest! {
                 (amount / side.powi(3) * 1e3)
                     .min(0.09 / (4.0 * std::f64::consts::PI / 3.0 * radius.powi(3)))
             ),
+            // In a box, at most 1e6 swimmers: the event engine's pairs with the tracer stay
+            // within the validator's limit (1e7).
+            _ if boxed => format!(
+                "volume_fraction = {:?}",
+                amount.min(1e6 * 4.0 * std::f64::consts::PI / 3.0 * (radius / side).powi(3))
+            ),
             _ => format!("volume_fraction = {amount:?}"),
         };
         let msd = if boxed {
-            let list: Vec<String> = times.iter().map(|t| format!("{:?}", t * duration)).collect();
+            // A list ends at the duration (a realization is simulated up to its last time);
+            // none gives the default grid.
+            let last = (!times.is_empty()).then_some(duration);
+            let list: Vec<String> = times.iter().map(|t| t * duration).chain(last).map(|t| format!("{t:?}")).collect();
             let times = if list.is_empty() { String::new() } else { format!("times = [{}]\n", list.join(", ")) };
             format!("[measure.msd]\nduration = {duration:?}\n{times}")
         } else {

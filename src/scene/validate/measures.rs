@@ -101,14 +101,15 @@ pub(super) fn msd(
                     "needs a box (domain.bc = \"periodic\" or \"antipodal\" with domain.box)",
                 ));
             }
-            let duration = match m.duration {
+            let duration_given = m.duration.as_ref().map_or(String::new(), |t| t.to_string());
+            let duration = match &m.duration {
                 None => {
                     return Err(c.rule(
                         "measure.msd.duration",
                         "missing required key (simulated time per realization, ≥ 0)",
                     ))
                 }
-                Some(t) => c.checked("measure.msd.duration", &t, Kind::Time, |x| {
+                Some(t) => c.checked("measure.msd.duration", t, Kind::Time, |x| {
                     c.non_negative("measure.msd.duration", x)
                 })?,
             };
@@ -122,6 +123,36 @@ pub(super) fn msd(
                 None => default_times(duration),
                 Some(t) => c.times(t, duration)?,
             };
+            // A realization is simulated up to its last output time, so a duration beyond it
+            // would claim a simulated time that no realization runs (issue 23 C16: 1e300 with
+            // times up to 200 was accepted); the times are within the duration already, so
+            // the last one is the duration, to rounding of units.
+            let last = times.last().copied().unwrap_or(0.0);
+            if last < duration * (1.0 - 1e-9) {
+                // The last time in the duration's own unit ("1 min"), when it has one.
+                let shown = match &m.duration {
+                    Some(RawQuantity::Text(t)) => t
+                        .trim()
+                        .split_once(' ')
+                        .and_then(|(n, unit)| Some((n.parse::<f64>().ok()?, unit.trim())))
+                        .map(|(n, unit)| {
+                            format!("\"{} {unit}\"", crate::numfmt::sig(last * n / duration, 6))
+                        })
+                        .unwrap_or_else(|| Num(last).to_string()),
+                    _ => Num(last).to_string(),
+                };
+                return Err(c.value(
+                    "measure.msd.duration",
+                    duration_given,
+                    format!(
+                        "is beyond the last output time t = {} of measure.msd.times: a \
+                         realization is simulated up to its last output time, so the duration \
+                         must be that time; set duration = {}, or add output times up to the \
+                         duration",
+                        shown, shown
+                    ),
+                ));
+            }
             let fit = match m.fit {
                 None => None,
                 Some([qa, qb]) => {

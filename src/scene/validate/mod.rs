@@ -59,6 +59,10 @@ pub const DEFAULT_LOG_POINTS: usize = 30;
 /// thread holds a realization's state, and more threads than cores or realizations gain
 /// nothing.
 pub const MAX_THREADS: i64 = 1024;
+/// Longest scene `name` in bytes (UTF-8): the default output folders are `out/<name>` and
+/// `stir cost`'s `out/<name>-cost`, and a file name is at most 255 bytes (`NAME_MAX` on Linux
+/// and macOS); a longer name would pass and fail later with "File name too long".
+pub const MAX_NAME_BYTES: usize = 250;
 /// Largest `run.seed` and `--seed`: 2⁶³ − 1, the largest TOML integer, so that every seed a
 /// run uses can be written into its `scene.toml` and read back.
 pub const MAX_SEED: i64 = i64::MAX;
@@ -115,6 +119,22 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
                     format!("{n:?}"),
                     "must not start with '.' (the outputs go to out/<name>: \".\" is out/ itself, \"..\" \
                      the folder above it, and other leading dots hide the folder)",
+                ));
+            }
+            if n.len() > MAX_NAME_BYTES {
+                let shown: String = n.chars().take(20).collect();
+                return Err(c.value(
+                    "name",
+                    format!(
+                        "\"{shown}…\" ({} characters, {} bytes)",
+                        n.chars().count(),
+                        n.len()
+                    ),
+                    format!(
+                        "must be at most {MAX_NAME_BYTES} bytes in UTF-8: it names the output \
+                         folders out/<name> and out/<name>-cost, and a file name is at most \
+                         255 bytes"
+                    ),
                 ));
             }
             n
