@@ -87,7 +87,8 @@ pub use crate::work::{
 pub enum CostError {
     /// More work than [`MAX_WORK_UNITS`].
     #[error(
-        "{file}: estimated work {} units (≈ {} on 2 cores: {}) exceeds the limit {} (≈ {}); \
+        "{file}: estimated work {} units (≈ {} on the reference machine's 2 cores: {}) exceeds the \
+         limit {} (≈ {}); \
          run with --force to start it anyway, or use {}",
         sig(estimate.units(), 2),
         duration(estimate.seconds()),

@@ -225,6 +225,123 @@ fn a_job_wide_term_reaching_stir_twice_still_gives_the_partial_set() {
     }
 }
 
+/// The state letter of process `pid` in `/proc/<pid>/stat` (`T` stopped, `Z` ended).
+fn proc_state(pid: u32) -> Option<char> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    stat.rsplit_once(") ")?.1.chars().next()
+}
+
+/// Run stir on the scene, send `sig` once it has journaled two realizations, hold its
+/// shutdown open with SIGSTOP (the kernel delivers the pending `sig`, the lower number, before
+/// it stops the process), send `sig` again 1.5 s later while it is stopped, and let both go on
+/// with SIGCONT. Returns the folder, the exit code and stderr, or `None` when the outputs were
+/// committed before the stop took hold (the attempt then proves nothing).
+fn signal_twice_during_the_shutdown(
+    sig: &str,
+) -> Option<(tempfile::TempDir, PathBuf, Option<i32>, String)> {
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("run");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_stir"))
+        .args([
+            "run",
+            &scene(),
+            "--threads",
+            "1",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    let path = dir.join(JOURNAL_FILE);
+    while journal::read::<RealizationSums>(&path)
+        .ok()
+        .flatten()
+        .map_or(0, |l| l.entries.len())
+        < 2
+    {
+        assert!(child.try_wait().unwrap().is_none(), "the run ended early");
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "no work after 60 s"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    let pid = child.id().to_string();
+    kill(sig, &pid);
+    kill("-STOP", &pid);
+    let t = Instant::now();
+    while matches!(proc_state(child.id()), Some('R' | 'S' | 'D')) {
+        assert!(
+            t.elapsed() < Duration::from_secs(10),
+            "SIGSTOP did not stop it"
+        );
+        std::thread::sleep(Duration::from_millis(1));
+    }
+    // Stopped (not ended) and not yet committed: the shutdown is under way.
+    let under_way = proc_state(child.id()) == Some('T') && !dir.join("summary.csv").exists();
+    std::thread::sleep(Duration::from_millis(1500));
+    kill(sig, &pid);
+    kill("-CONT", &pid);
+    let (code, err) = finish(child);
+    under_way.then_some((tmp, dir, code, err))
+}
+
+/// A second SIGTERM while stir is writing its partial set, more than a second after the first
+/// (a scheduler's TERM to the job and the script's, `scancel` twice), does not abort the
+/// shutdown: stir still writes its partial set, leaves no lock or staging folder and exits
+/// with code 3. A second SIGINT after a second (Ctrl-C twice at a terminal) still ends it at
+/// once: exit code 3, no outputs, the journal valid, and the next run cleans up after it.
+#[test]
+fn a_second_term_during_the_shutdown_does_not_abort_it_and_a_second_ctrl_c_does() {
+    for (sig, partial) in [("-TERM", true), ("-INT", false)] {
+        let mut done = false;
+        for attempt in 0..5 {
+            let Some((_tmp, dir, code, err)) = signal_twice_during_the_shutdown(sig) else {
+                eprintln!("{sig} attempt {attempt}: the outputs were written before the stop");
+                continue;
+            };
+            assert_eq!(code, Some(3), "{sig}: {err}");
+            let journaled = journal::read::<RealizationSums>(&dir.join(JOURNAL_FILE))
+                .unwrap()
+                .unwrap();
+            assert!(journaled.entries.len() >= 2 && journaled.dropped.is_none());
+            if partial {
+                assert!(err.contains("error: interrupted after"), "{sig}: {err}");
+                let summary = std::fs::read_to_string(dir.join("summary.csv"))
+                    .unwrap_or_else(|e| panic!("{sig}: no summary.csv: {e}; {err}"));
+                assert!(summary.contains(",partial,24,"), "{summary}");
+                for e in std::fs::read_dir(&dir).unwrap().flatten() {
+                    let n = e.file_name().to_string_lossy().into_owned();
+                    assert!(!n.starts_with('.'), "{sig}: {n} left in the folder; {err}");
+                }
+            } else {
+                assert!(!err.contains("error: interrupted after"), "{sig}: {err}");
+                assert!(!dir.join("summary.csv").exists(), "{sig}: {err}");
+                // The lock's holder is gone: the next run takes the folder over.
+                let o = Command::new(env!("CARGO_BIN_EXE_stir"))
+                    .args(["run", &scene(), "--threads", "2", "--resume", "--quiet"])
+                    .args(["--out", dir.to_str().unwrap()])
+                    .output()
+                    .unwrap();
+                assert!(o.status.success(), "{}", text(&o.stderr));
+                for e in std::fs::read_dir(&dir).unwrap().flatten() {
+                    let n = e.file_name().to_string_lossy().into_owned();
+                    assert!(!n.starts_with('.'), "{sig}: {n} left after the resume");
+                }
+            }
+            done = true;
+            break;
+        }
+        assert!(
+            done,
+            "{sig}: in 5 attempts the stop never came before the outputs"
+        );
+    }
+}
+
 /// SIGUSR1 (the time-limit warning) requeues the task through `scontrol requeue`, unless it
 /// was requeued `STIR_MAX_REQUEUE` times already, or a SIGTERM (a cancel) follows it.
 #[test]

@@ -18,8 +18,8 @@
 #   20). SLURM starts a requeued task again after its requeue delay (about 2 minutes).
 # - TERM or INT (`scancel`, preemption, SLURM ending the job): passed on to stir likewise, and
 #   the task ends with stir's code, without requeueing, so `scancel` cancels. SLURM may signal
-#   stir directly too; stir takes a repeat of its signal within a second as the same request,
-#   and the script passes on one signal only, so stir still writes its partial set.
+#   stir directly too; stir takes any later TERM as the same request (it never cuts the
+#   shutdown short), and the script passes on one signal only, so stir writes its partial set.
 # Any other exit code of stir ends the task with that code.
 #
 # Environment: STIR (the binary, default `stir` on PATH), STIR_MAX_REQUEUE.
@@ -71,7 +71,8 @@ stop() {
     if [ "$1" = cancel ] || [ -z "$reason" ]; then
         reason=$1
     fi
-    # One signal only: a later second one would end stir at once, without its partial set.
+    # One signal only: stir needs no more (a later TERM changes nothing; SLURM's own KILL
+    # after KillWait is the end of any wait).
     if [ $forwarded -eq 0 ]; then
         forwarded=1
         kill -TERM "$pid" 2>/dev/null
