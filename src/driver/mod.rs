@@ -20,6 +20,7 @@
 //! sizes depend only on the results so far, so a resumed run replays them exactly).
 
 pub mod journal;
+mod journal_tail;
 mod journaled;
 mod shard;
 
