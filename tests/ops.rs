@@ -453,7 +453,9 @@ fn four_shards_through_the_slurm_script_merge_into_the_whole_run() {
     let err = text(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("shard 2/4 holds") && err.contains("--shard 2/4 --resume"),
+        err.contains("shard 2/4 holds")
+            && err.contains("realizations (interrupted?); ")
+            && err.contains("--shard 2/4 --resume"),
         "{err}"
     );
     assert!(!merged.exists());
@@ -478,6 +480,33 @@ fn four_shards_through_the_slurm_script_merge_into_the_whole_run() {
     let o = m(&[shard(1), shard(2), shard(3), shard(3)], &merged);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("shard 3/4 is given twice"));
+    assert!(!merged.exists());
+    // A copy of shard 3 whose journal has a flipped byte in its third record of six: the
+    // merge says that the journal is damaged and what --resume will redo, not "interrupted?".
+    let damaged = tmp.path().join("shard-3-damaged");
+    std::fs::create_dir_all(&damaged).unwrap();
+    for e in std::fs::read_dir(shard(3)).unwrap().flatten() {
+        std::fs::copy(e.path(), damaged.join(e.file_name())).unwrap();
+    }
+    let mut bytes = std::fs::read(damaged.join(JOURNAL_FILE)).unwrap();
+    let mut at = 8;
+    let mut starts = Vec::new();
+    while at < bytes.len() {
+        starts.push(at);
+        at += 12 + u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+    }
+    assert_eq!(starts.len(), 7, "header and 6 records");
+    bytes[starts[3] + 30] ^= 0x01;
+    std::fs::write(damaged.join(JOURNAL_FILE), &bytes).unwrap();
+    let o = m(&[shard(1), shard(2), damaged.clone(), shard(4)], &merged);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let wanted = format!(
+        "shard 3/4 holds 2 of its 6 realizations (its journal is damaged; with --resume: the \
+         frame at offset {} fails its check (corrupt); 4 records from offset {} to the end",
+        starts[3], starts[3]
+    );
+    assert!(err.contains(&wanted), "{wanted}\nnot in\n{err}");
     assert!(!merged.exists());
 
     let o = Command::new("bash")

@@ -83,10 +83,13 @@ pub enum MergeError {
     },
     /// A shard is not finished.
     #[error(
-        "{dir}: shard {shard} holds {have} of its {want} {units}s (interrupted?); finish it \
-         by running it again with --shard {shard} --resume --out {dir}"
+        "{dir}: shard {shard} holds {have} of its {want} {units}s ({why}); finish it by \
+         running it again with --shard {shard} --resume --out {dir}"
     )]
     Incomplete {
+        /// Why, as far as the journal tells: `interrupted?`, or its damaged tail
+        /// (`journal::Loaded::dropped`).
+        why: String,
         /// Its folder.
         dir: String,
         /// The shard.
@@ -396,7 +399,12 @@ fn complete_shard<T>(dir: &Path, l: journal::Loaded<T>) -> Result<Vec<Entry<T>>,
         .filter(|e| range.contains(&e.index))
         .collect();
     if (mine.len() as u64) < range.end - range.start {
+        let why = match &l.dropped {
+            Some(d) => format!("its journal is damaged; with --resume: {d}"),
+            None => "interrupted?".to_string(),
+        };
         return Err(MergeError::Incomplete {
+            why,
             dir: dir.display().to_string(),
             shard: shard_of(h).to_string(),
             units: h.kind.clone(),
