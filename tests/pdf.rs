@@ -302,14 +302,21 @@ fn thermal_noise_alone_gives_the_gaussian_at_a_million_radii() {
     assert_eq!(above, 0);
 }
 
-/// A small scene with far field and thermal noise, for determinism and merging.
-fn small_scene(tracers: u64, msd_times: &str, pdf_times: &str, swimmers: u64) -> Scene {
+/// A small scene with far field and thermal noise, for determinism and merging; `duration`
+/// is the last of `msd_times` (a realization is simulated up to it).
+fn small_scene(
+    tracers: u64,
+    msd_times: &str,
+    pdf_times: &str,
+    swimmers: u64,
+    duration: f64,
+) -> Scene {
     box_scene(
         40.0,
         &format!(
             "[swimmer.run]\nlaw = \"exponential\"\nlength = 10.0\n[suspension]\nswimmers = {swimmers}\n\
              [tracers]\ncount = {tracers}\n[effects]\nfar_field = {{ exclusion = 1.0 }}\n\
-             thermal = {{ diffusivity = 0.01 }}\n[measure.msd]\nduration = 50.0\nrealizations = 6\n\
+             thermal = {{ diffusivity = 0.01 }}\n[measure.msd]\nduration = {duration:?}\nrealizations = 6\n\
              times = {msd_times}\n[measure.pdf]\ntimes = {pdf_times}\n"
         ),
     )
@@ -326,6 +333,7 @@ fn histograms_are_identical_on_one_and_two_threads_and_half_runs_merge_exactly()
         "{ log = [1.0, 50.0, 30] }",
         "{ log = [1.0, 50.0, 30] }",
         30,
+        50.0,
     );
     let one = run_msd(&s, 4, 1, true).unwrap();
     let two = run_msd(&s, 4, 2, true).unwrap();
@@ -380,7 +388,7 @@ fn no_swimmers_and_t_zero_give_zero_displacements_everywhere() {
         (0, "[0.0, 10.0]", "[0.0, 10.0]"),
         (30, "[0.0, 10.0]", "[0.0]"),
     ] {
-        let mut s = small_scene(50, msd_times, pdf_times, swimmers);
+        let mut s = small_scene(50, msd_times, pdf_times, swimmers, 10.0);
         s.effects.thermal = None;
         let r = run_msd(&s, 2, 0, true).unwrap();
         let res = PdfResult::assemble(&r.per_realization, &pdf_options(&s)).unwrap();
@@ -412,7 +420,7 @@ fn no_swimmers_and_t_zero_give_zero_displacements_everywhere() {
 
 #[test]
 fn one_tracer_and_one_output_time() {
-    let s = small_scene(1, "[20.0]", "[20.0]", 30);
+    let s = small_scene(1, "[20.0]", "[20.0]", 30, 20.0);
     let r = run_msd(&s, 6, 0, true).unwrap();
     let res = PdfResult::assemble(&r.per_realization, &pdf_options(&s)).unwrap();
     assert_eq!(res.times, vec![20.0]);
@@ -521,6 +529,7 @@ fn pdf_keys_round_trip_through_the_resolved_scene() {
         "{ log = [1.0, 50.0, 5] }",
         "{ log = [1.0, 50.0, 5] }",
         3,
+        50.0,
     );
     s.measures.pdf.as_mut().unwrap().exceed = Some(vec![1e-3, 0.1, 2.0]);
     let text = stir::scene::to_toml(&s, "test");
