@@ -273,7 +273,9 @@ fn a_truncated_or_corrupt_last_record_is_dropped_and_redone() {
         let err = text(&r.stderr);
         assert!(r.status.success(), "{what}: {err}");
         assert!(
-            err.contains("the journal's last record was dropped and is redone")
+            err.contains(&format!("{}: ", dir.join(JOURNAL_FILE).display()))
+                && err.contains("that last record (")
+                && err.contains("bytes) was dropped and is redone")
                 && err.contains(word),
             "{what}: {err}"
         );
@@ -284,6 +286,54 @@ fn a_truncated_or_corrupt_last_record_is_dropped_and_redone() {
         assert_eq!(journaled(&dir), (REALIZATIONS, None), "{what}");
         assert_identical(&dir, what);
     }
+}
+
+/// A flipped byte in a record in the middle of the journal: that record and every one after it
+/// are dropped (the writer appends after the valid prefix), the message counts them (the issue
+/// found "the last record was dropped" for 79 of 156), they are redone, and the outputs are
+/// the uninterrupted run's.
+#[test]
+fn a_corrupt_record_mid_journal_is_counted_with_those_after_it_and_redone() {
+    let full = std::fs::read(whole().join(JOURNAL_FILE)).unwrap();
+    // The frames' starts, walked by their length fields (8 bytes of magic, then the header).
+    let mut starts = Vec::new();
+    let mut at = 8;
+    while at < full.len() {
+        starts.push(at);
+        at += 12 + u32::from_le_bytes(full[at..at + 4].try_into().unwrap()) as usize;
+    }
+    assert_eq!(
+        starts.len(),
+        1 + REALIZATIONS,
+        "header and one frame a realization"
+    );
+    let bad = 1 + REALIZATIONS / 3;
+    let mut bytes = full.clone();
+    bytes[starts[bad] + 40] ^= 0x02;
+    let tmp = tempfile::tempdir().unwrap();
+    let dir = tmp.path().join("mid");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join(JOURNAL_FILE), &bytes).unwrap();
+    let kept = bad - 1;
+    let lost = REALIZATIONS - kept;
+    let r = resume(&dir, &[]);
+    let err = text(&r.stderr);
+    assert!(r.status.success(), "{err}");
+    let wanted = format!(
+        "{}: the frame at offset {} fails its check (corrupt); {lost} records from offset {} to \
+         the end ({} bytes) were dropped and are redone",
+        dir.join(JOURNAL_FILE).display(),
+        starts[bad],
+        starts[bad],
+        full.len() - starts[bad]
+    );
+    assert!(err.contains(&wanted), "{wanted}\nnot in\n{err}");
+    assert!(
+        err.contains(&format!("resuming: {kept} realizations")),
+        "{err}"
+    );
+    assert_eq!(journaled(&dir), (REALIZATIONS, None));
+    assert_identical(&dir, "a corrupt record mid-journal");
 }
 
 /// `--resume` with the journal of another scene, or of the same scene with another seed, is
@@ -403,7 +453,9 @@ fn four_shards_through_the_slurm_script_merge_into_the_whole_run() {
     let err = text(&o.stderr);
     assert_eq!(o.status.code(), Some(2), "{err}");
     assert!(
-        err.contains("shard 2/4 holds") && err.contains("--shard 2/4 --resume"),
+        err.contains("shard 2/4 holds")
+            && err.contains("realizations (interrupted?); ")
+            && err.contains("--shard 2/4 --resume"),
         "{err}"
     );
     assert!(!merged.exists());
@@ -428,6 +480,33 @@ fn four_shards_through_the_slurm_script_merge_into_the_whole_run() {
     let o = m(&[shard(1), shard(2), shard(3), shard(3)], &merged);
     assert_eq!(o.status.code(), Some(2));
     assert!(text(&o.stderr).contains("shard 3/4 is given twice"));
+    assert!(!merged.exists());
+    // A copy of shard 3 whose journal has a flipped byte in its third record of six: the
+    // merge says that the journal is damaged and what --resume will redo, not "interrupted?".
+    let damaged = tmp.path().join("shard-3-damaged");
+    std::fs::create_dir_all(&damaged).unwrap();
+    for e in std::fs::read_dir(shard(3)).unwrap().flatten() {
+        std::fs::copy(e.path(), damaged.join(e.file_name())).unwrap();
+    }
+    let mut bytes = std::fs::read(damaged.join(JOURNAL_FILE)).unwrap();
+    let mut at = 8;
+    let mut starts = Vec::new();
+    while at < bytes.len() {
+        starts.push(at);
+        at += 12 + u32::from_le_bytes(bytes[at..at + 4].try_into().unwrap()) as usize;
+    }
+    assert_eq!(starts.len(), 7, "header and 6 records");
+    bytes[starts[3] + 30] ^= 0x01;
+    std::fs::write(damaged.join(JOURNAL_FILE), &bytes).unwrap();
+    let o = m(&[shard(1), shard(2), damaged.clone(), shard(4)], &merged);
+    let err = text(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    let wanted = format!(
+        "shard 3/4 holds 2 of its 6 realizations (its journal is damaged; with --resume: the \
+         frame at offset {} fails its check (corrupt); 4 records from offset {} to the end",
+        starts[3], starts[3]
+    );
+    assert!(err.contains(&wanted), "{wanted}\nnot in\n{err}");
     assert!(!merged.exists());
 
     let o = Command::new("bash")

@@ -47,7 +47,7 @@ pub const MAX_FRAME: u32 = 1 << 30;
 pub const SYNC_INTERVAL: Duration = Duration::from_secs(10);
 
 /// Bytes before a frame's payload: its length (u32) and check (u64).
-const FRAME_HEAD: usize = 12;
+pub(super) const FRAME_HEAD: usize = 12;
 
 /// What a journal's records belong to. Two runs may share records only when their headers
 /// agree on everything but `threads` ([`Header::compatible`]).
@@ -138,7 +138,9 @@ pub struct Loaded<T> {
     pub entries: Vec<Entry<T>>,
     /// Length of the valid prefix of the file (bytes).
     pub valid_len: u64,
-    /// Why the tail after `valid_len` was dropped (a torn or corrupt last record), if it was.
+    /// Why the tail after `valid_len` was dropped (a torn or corrupt record), and how many
+    /// records it held, if it was: "the frame at offset 30739 fails its check (corrupt); 13
+    /// records from offset 30739 to the end (34938 bytes) were dropped and are redone".
     pub dropped: Option<String>,
 }
 
@@ -208,7 +210,7 @@ fn frame(payload: &[u8]) -> Vec<u8> {
 
 /// The next frame's payload in `bytes[at..]`: `Ok(Some((payload, next)))`, `Ok(None)` at the
 /// end, `Err(why)` for a torn or corrupt frame.
-fn next_frame(bytes: &[u8], at: usize) -> Result<Option<(&[u8], usize)>, String> {
+pub(super) fn next_frame(bytes: &[u8], at: usize) -> Result<Option<(&[u8], usize)>, String> {
     let rest = &bytes[at..];
     if rest.is_empty() {
         return Ok(None);
@@ -269,6 +271,10 @@ pub fn read<T: DeserializeOwned>(path: &Path) -> Result<Option<Loaded<T>>, Journ
     let mut entries: Vec<Entry<T>> = Vec::new();
     let mut seen = std::collections::BTreeSet::new();
     let mut dropped = None;
+    // The longest record frame read so far, and where the next one starts: to judge whether a
+    // torn tail can be one record.
+    let mut largest = 0usize;
+    let mut frame_start = at;
     loop {
         match next_frame(&bytes, at) {
             Ok(None) => break,
@@ -280,17 +286,22 @@ pub fn read<T: DeserializeOwned>(path: &Path) -> Result<Option<Loaded<T>>, Journ
                     at = next;
                 }
                 Err(e) => {
-                    dropped = Some(format!(
-                        "the record at offset {at} does not parse ({e}) (corrupt)"
+                    let why = format!("the record at offset {at} does not parse ({e}) (corrupt)");
+                    dropped = Some(super::journal_tail::describe_tail(
+                        &bytes, at, &why, largest,
                     ));
                     break;
                 }
             },
             Err(why) => {
-                dropped = Some(why);
+                dropped = Some(super::journal_tail::describe_tail(
+                    &bytes, at, &why, largest,
+                ));
                 break;
             }
         }
+        largest = largest.max(at - frame_start);
+        frame_start = at;
     }
     Ok(Some(Loaded {
         header,
@@ -491,6 +502,69 @@ mod tests {
         let l = read::<Vec<f64>>(&p).unwrap().unwrap();
         let idx: Vec<u64> = l.entries.iter().map(|e| e.index).collect();
         assert_eq!((idx, l.dropped), (vec![2, 0, 3], None));
+    }
+
+    /// A damaged record before the last: it and every record after it are dropped, and the
+    /// message counts them; a damaged length, which hides where the records are, is said so.
+    #[test]
+    fn a_damaged_record_inside_says_how_many_records_are_dropped() {
+        let tmp = tempfile::tempdir().unwrap();
+        let p = tmp.path().join(JOURNAL_FILE);
+        let mut w = JournalWriter::create(&p, &header()).unwrap();
+        let mut starts = Vec::new();
+        for i in 0..10 {
+            starts.push(w.len() as usize);
+            w.append(&entry(i)).unwrap();
+        }
+        drop(w);
+        let bytes = fs::read(&p).unwrap();
+        let read_with = |b: &[u8]| {
+            fs::write(&p, b).unwrap();
+            read::<Vec<f64>>(&p).unwrap().unwrap()
+        };
+        // A flipped payload byte in record 3 of 10: 7 records from its offset on.
+        let mut b = bytes.clone();
+        b[starts[3] + FRAME_HEAD + 5] ^= 0x08;
+        let l = read_with(&b);
+        assert_eq!(l.entries.len(), 3);
+        let d = l.dropped.unwrap();
+        let tail = bytes.len() - starts[3];
+        let wanted = format!(
+            "fails its check (corrupt); 7 records from offset {} to the end ({tail} bytes)",
+            starts[3]
+        );
+        assert!(d.contains(&wanted), "{d}");
+        // …and with the last record torn as well: still 7.
+        let l = read_with(&b[..b.len() - 9]);
+        let d = l.dropped.unwrap();
+        assert!(d.contains("; 7 records from offset"), "{d}");
+        // A length byte of record 3 made huge: the records after it cannot be found.
+        let mut b = bytes.clone();
+        b[starts[3] + 3] ^= 0x10;
+        let d = read_with(&b).dropped.unwrap();
+        assert!(
+            d.contains("(torn, or its length is damaged)")
+                && d.contains(&format!("the {tail} bytes from offset {}", starts[3]))
+                && d.contains("cannot be counted"),
+            "{d}"
+        );
+        // A length made shorter lands inside the record: not counted either.
+        let mut b = bytes.clone();
+        b[starts[3]] ^= 0x04;
+        let d = read_with(&b).dropped.unwrap();
+        assert!(d.contains("cannot be counted"), "{d}");
+        // The last record alone.
+        let mut b = bytes.clone();
+        let n = b.len();
+        b[n - 2] ^= 0x01;
+        let d = read_with(&b).dropped.unwrap();
+        assert!(
+            d.contains(&format!(
+                "that last record ({} bytes) was dropped",
+                n - starts[9]
+            )),
+            "{d}"
+        );
     }
 
     #[test]

@@ -35,6 +35,10 @@ pub const MAX_ABS_BETA: f64 = 1e6;
 pub const MAX_SWIMMERS: u64 = 1_000_000_000;
 /// Largest accepted `[tracers] count`.
 pub const MAX_TRACERS: u64 = 10_000_000;
+/// Largest number of (swimmer, tracer) pairs per box of an event-engine run with the far or
+/// near field: each pair stores its run-start position (24 bytes; 48 with the antipodal stamp),
+/// and each worker thread holds one box. `crate::world::MAX_PAIRS` is this bound.
+pub const MAX_PAIRS: u64 = 10_000_000;
 /// Largest accepted `volume_fraction` (the far-field model is a dilute-suspension model).
 pub const MAX_VOLUME_FRACTION: f64 = 0.1;
 /// Largest accepted `measure.drr.chain` lag count.
@@ -55,6 +59,13 @@ pub const DEFAULT_LOG_POINTS: usize = 30;
 /// thread holds a realization's state, and more threads than cores or realizations gain
 /// nothing.
 pub const MAX_THREADS: i64 = 1024;
+/// Longest scene `name` in bytes (UTF-8): the default output folders are `out/<name>` and
+/// `stir cost`'s `out/<name>-cost`, and a file name is at most 255 bytes (`NAME_MAX` on Linux
+/// and macOS); a longer name would pass and fail later with "File name too long".
+pub const MAX_NAME_BYTES: usize = 250;
+/// Largest `run.seed` and `--seed`: 2⁶³ − 1, the largest TOML integer, so that every seed a
+/// run uses can be written into its `scene.toml` and read back.
+pub const MAX_SEED: i64 = i64::MAX;
 
 /// Number density `n = Φ / ((4π/3) a³)` (1/length³) of volume fraction `Φ` of spheres of
 /// radius `a`. The one place this conversion is written, so that [`unvalidate`] can invert it.
@@ -108,6 +119,22 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
                     format!("{n:?}"),
                     "must not start with '.' (the outputs go to out/<name>: \".\" is out/ itself, \"..\" \
                      the folder above it, and other leading dots hide the folder)",
+                ));
+            }
+            if n.len() > MAX_NAME_BYTES {
+                let shown: String = n.chars().take(20).collect();
+                return Err(c.value(
+                    "name",
+                    format!(
+                        "\"{shown}…\" ({} characters, {} bytes)",
+                        n.chars().count(),
+                        n.len()
+                    ),
+                    format!(
+                        "must be at most {MAX_NAME_BYTES} bytes in UTF-8: it names the output \
+                         folders out/<name> and out/<name>-cost, and a file name is at most \
+                         255 bytes"
+                    ),
                 ));
             }
             n
@@ -176,7 +203,7 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
 
 /// `[run] seed, threads`.
 fn run(c: &Ctx, r: &RawRun) -> Result<RunSettings, SceneError> {
-    let seed = c.int("run.seed", r.seed.unwrap_or(1), 0, i64::MAX)? as u64;
+    let seed = c.int("run.seed", r.seed.unwrap_or(1), 0, MAX_SEED)? as u64;
     let threads = c.int("run.threads", r.threads.unwrap_or(0), 0, MAX_THREADS)? as usize;
     Ok(RunSettings { seed, threads })
 }
