@@ -14,7 +14,10 @@
 //! `thermal_periodic` by the first build with the thermal clock, and the near-field,
 //! time-stepping and histogram scenes, `split_sweep` and the commands (`split_*`, `pdfpred_*`)
 //! by the build before the engine's world, effects and observers were split into their own
-//! modules and the estimators ran on one driver. A column of the expected file that the binary
+//! modules and the estimators ran on one driver; `pdfpred_open` was re-recorded when the default
+//! grid of `stir pdf` came to stop at the inversion's floor (issue 22 item 4: 24 rows with P
+//! below 1e-6, 7 of them negative, gone, a `note` column added; every value left is the same
+//! bit for bit). A column of the expected file that the binary
 //! no longer writes must be a counter that is 0 there. To record a new scene (never to silence
 //! a difference), run the binary on it and strip the `wall_s` and `simd` columns.
 

@@ -722,14 +722,20 @@ fn split_dict<'py>(
 fn pdf_dict<'py>(py: Python<'py>, p: &PdfPrediction) -> PyResult<Bound<'py, PyDict>> {
     let d = PyDict::new(py);
     let mut cols: [Vec<f64>; 6] = Default::default();
+    // Values below the inversion's floor are masked (`p_x_below_floor`, `density_below_floor`)
+    // and stored as 0 under the mask, never as the number the inversion gave.
+    let (mut p_below, mut d_below) = (Vec::new(), Vec::new());
     for tp in &p.times {
         for r in &tp.rows {
+            let (pe, de) = (r.exceed_resolved(), r.density_resolved());
             cols[0].push(tp.t);
             cols[1].push(r.x);
-            cols[2].push(r.exceed.value);
-            cols[3].push(r.exceed.stderr);
-            cols[4].push(r.density.value);
-            cols[5].push(r.density.stderr);
+            cols[2].push(pe.map_or(0.0, |e| e.value));
+            cols[3].push(pe.map_or(0.0, |e| e.stderr));
+            cols[4].push(de.map_or(0.0, |e| e.value));
+            cols[5].push(de.map_or(0.0, |e| e.stderr));
+            p_below.push(pe.is_none());
+            d_below.push(de.is_none());
         }
     }
     for (name, c) in ["t", "x", "p_x", "p_x_stderr", "density", "density_stderr"]
@@ -738,6 +744,9 @@ fn pdf_dict<'py>(py: Python<'py>, p: &PdfPrediction) -> PyResult<Bound<'py, PyDi
     {
         d.set_item(*name, c)?;
     }
+    d.set_item("p_x_below_floor", p_below)?;
+    d.set_item("density_below_floor", d_below)?;
+    d.set_item("floor", stir::estimate::pdf::P_FLOOR)?;
     let times = PyList::empty(py);
     for tp in &p.times {
         let t = PyDict::new(py);

@@ -296,7 +296,9 @@ class PdfResult:
     """The predicted displacement distribution (:func:`pdf`): one row per (time, threshold).
 
     ``t`` (time), ``x`` (length), ``p_x`` = P(|dx| > x) with ``p_x_stderr``, ``density`` the
-    density of |dx| at x (1/length) with ``density_stderr``; ``times`` holds, per output
+    density of |dx| at x (1/length) with ``density_stderr``, as numpy masked arrays: a value
+    below the inversion's ``floor`` (1e-6; for the density, x * density below it) is masked,
+    as ``stir pdf`` leaves its cell empty; ``times`` holds, per output
     time, ``var_x`` (sigma_x^2, length^2), the characteristic function ``q``, ``log_phi``
     and its stderr, and the sample counts.
     """
@@ -309,13 +311,14 @@ class PdfResult:
     density_stderr: np.ndarray
     times: List[Dict[str, Any]]
     wall_s: float
+    floor: float = 1e-6
 
     def to_pandas(self) -> Any:
-        """The rows as a pandas DataFrame (needs pandas)."""
+        """The rows as a pandas DataFrame (needs pandas); masked values are NaN there."""
         import pandas as pd  # type: ignore
 
         cols = ["t", "x", "p_x", "p_x_stderr", "density", "density_stderr"]
-        return pd.DataFrame({c: getattr(self, c) for c in cols})
+        return pd.DataFrame({c: np.ma.filled(getattr(self, c), np.nan) for c in cols})
 
 
 @dataclass(frozen=True)
@@ -636,11 +639,15 @@ def pdf(
         run_law=run_law, tumble=tumble, preset=preset,
     )
     d = _stir.pdf(progress=_callback(progress, "pdf"), **kw)
-    arrays = {
-        k: np.asarray(d[k], dtype=float)
-        for k in ("t", "x", "p_x", "p_x_stderr", "density", "density_stderr")
-    }
-    return PdfResult(times=d["times"], wall_s=d["wall_s"], **arrays)
+    arrays = {k: np.asarray(d[k], dtype=float) for k in ("t", "x")}
+    # Below the inversion's floor (``floor``, 1e-6) a value is not resolved: masked, as
+    # ``stir pdf`` leaves its cell empty.
+    for keys, mask in ((("p_x", "p_x_stderr"), "p_x_below_floor"),
+                       (("density", "density_stderr"), "density_below_floor")):
+        m = np.asarray(d[mask], dtype=bool)
+        for k in keys:
+            arrays[k] = np.ma.masked_array(np.asarray(d[k], dtype=float), mask=m)
+    return PdfResult(times=d["times"], wall_s=d["wall_s"], floor=d["floor"], **arrays)
 
 
 def run(

@@ -123,6 +123,7 @@ class PdfResult:
     density_stderr: np.ndarray
     times: List[Dict[str, Any]]
     wall_s: float
+    floor: float
     def to_pandas(self) -> Any: ...
 
 class MsdTable:

@@ -105,13 +105,18 @@ def test_pdf_arrays_and_bits_equal_to_the_cli(stir_bin):
     assert len(rows) == n
     for i, row in enumerate(rows):
         for k in ("t", "x", "p_x", "p_x_stderr", "density", "density_stderr"):
-            assert float(row[k]) == getattr(p, k)[i], (i, k)
+            if row[k] == "":
+                # Below the floor: an empty cell in the CSV, masked here.
+                assert np.ma.getmaskarray(getattr(p, k))[i], (i, k)
+            else:
+                assert float(row[k]) == getattr(p, k)[i], (i, k)
+    assert np.all(np.ma.compressed(p.p_x) >= p.floor)
     # An exceedance falls with x at each time (checked where it is resolved, P > 1e-4: the far
     # tail carries the inversion's own ~1e-7 ripple), starts near 1, and the spread grows with
     # t.
     for t in (100.0, 1000.0):
         px, se = p.p_x[p.t == t], p.p_x_stderr[p.t == t]
-        core = px > 1e-4
+        core = np.ma.filled(px, 0.0) > 1e-4
         assert np.all(np.diff(px[core]) <= 4 * se[core][1:])
         assert 0.9 < px[0] <= 1 + 4 * se[0]
     v = [tp["var_x"] for tp in p.times]

@@ -115,15 +115,28 @@ pub struct PdfArgs {
     shard: Option<stir::ops::Shard>,
 }
 
-/// One row of `stir pdf --csv`.
+/// One row of `stir pdf --csv`: a value below the inversion's floor
+/// ([`stir::estimate::pdf::P_FLOOR`]) is an empty cell, and `note` says so.
 #[derive(Debug, Clone, Serialize)]
 pub struct PdfRow {
     pub t: f64,
     pub x: f64,
-    pub p_x: f64,
-    pub p_x_stderr: f64,
-    pub density: f64,
-    pub density_stderr: f64,
+    pub p_x: Option<f64>,
+    pub p_x_stderr: Option<f64>,
+    pub density: Option<f64>,
+    pub density_stderr: Option<f64>,
+    pub note: String,
+}
+
+/// What `note` (and the console) says of a row's values below the floor; empty when both are
+/// resolved.
+fn floor_note(r: &stir::estimate::pdf::PredRow) -> String {
+    let f = fmt_num(r.floor);
+    match (r.exceed_resolved(), r.density_resolved()) {
+        (Some(_), Some(_)) => String::new(),
+        (None, _) => format!("p_x and x·density below the floor {f}"),
+        (Some(_), None) => format!("x·density below the floor {f}"),
+    }
 }
 
 /// One row of `stir pdf --phi --csv`.
@@ -304,13 +317,17 @@ pub fn rows(p: &PdfPrediction) -> Vec<PdfRow> {
     p.times
         .iter()
         .flat_map(|tp| {
-            tp.rows.iter().map(move |r| PdfRow {
-                t: tp.t,
-                x: r.x,
-                p_x: r.exceed.value,
-                p_x_stderr: r.exceed.stderr,
-                density: r.density.value,
-                density_stderr: r.density.stderr,
+            tp.rows.iter().map(move |r| {
+                let (p, d) = (r.exceed_resolved(), r.density_resolved());
+                PdfRow {
+                    t: tp.t,
+                    x: r.x,
+                    p_x: p.map(|e| e.value),
+                    p_x_stderr: p.map(|e| e.stderr),
+                    density: d.map(|e| e.value),
+                    density_stderr: d.map(|e| e.stderr),
+                    note: floor_note(r),
+                }
             })
         })
         .collect()
@@ -412,11 +429,27 @@ fn print_prediction(
             "  {:>12} {:>13} {:>10} {:>13} {:>10}",
             "x", "P(|Δx|>x)", "stderr", "density", "stderr"
         )?;
+        let mut below = false;
         for r in &tp.rows {
+            let cell = |e: Option<stir::stats::Estimate>| match e {
+                Some(e) => format!("{:>13.5e} {:>10.2e}", e.value, e.stderr),
+                None => format!("{:>13} {:>10}", format!("<{}", fmt_num(r.floor)), ""),
+            };
+            let (p, d) = (r.exceed_resolved(), r.density_resolved());
+            below |= p.is_none() || d.is_none();
+            writeln!(out, "  {:>12.4e} {} {}", r.x, cell(p), cell(d))?;
+        }
+        if below {
             writeln!(
                 out,
-                "  {:>12.4e} {:>13.5e} {:>10.2e} {:>13.5e} {:>10.2e}",
-                r.x, r.exceed.value, r.exceed.stderr, r.density.value, r.density.stderr
+                "  <{f}: below the inversion's floor (P < {f}, or x·density < {f} for the \
+                 density): not resolved{}",
+                if cfg.params.thresholds.is_none() {
+                    "; the default grid stops at the first such threshold"
+                } else {
+                    ""
+                },
+                f = fmt_num(stir::estimate::pdf::P_FLOOR)
             )?;
         }
     }

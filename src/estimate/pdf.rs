@@ -74,6 +74,15 @@ pub const GROUPS: usize = 32;
 /// Pilot blocks per time, used only to choose the `q` grid and the default thresholds.
 pub const PILOT_BLOCKS: u64 = 4;
 
+/// The inversion's floor: an exceedance `P(|Δx| > x)` below it, and a density `f(x)` with
+/// `x f(x)` below it, is not resolved, and is reported as below the floor, never as a number
+/// ([`PredRow::exceed_resolved`], [`PredRow::density_resolved`]). The piecewise-linear
+/// inversion has an absolute error of a few `1e-8` on Student's t₃ and up to about `2e-7` on
+/// the engine's scenes (`docs/tails.md`), which the jackknife errors do not include; its
+/// derivative, the density, errs by about that over `x`. The default grid of thresholds stops
+/// at the first threshold below it.
+pub const P_FLOOR: f64 = 1e-6;
+
 /// Points per decade of the `q` grid: the piecewise-linear inversion is then good to about
 /// 1e-5 relative in the core and a few 1e-8 absolute in the far tail (Student t₃ test).
 pub const Q_PER_DECADE: f64 = 200.0;
@@ -101,7 +110,8 @@ pub struct PdfPredictParams {
     /// Samples per time (rounded up to whole blocks).
     pub samples: u64,
     /// Thresholds `x > 0` (length); `None`: 8 per decade from `0.03/q½` to `3000/q½`, where
-    /// `φ(q½) = 1/2` (per time).
+    /// `φ(q½) = 1/2` (per time), ending at the first threshold whose exceedance is below
+    /// [`P_FLOOR`].
     pub thresholds: Option<Vec<f64>>,
 }
 
@@ -138,6 +148,26 @@ pub struct PredRow {
     pub exceed: Estimate,
     /// Density of `|Δx|` at `x` (1/length).
     pub density: Estimate,
+    /// The floor below which `exceed` (and `x · density`) is not resolved: [`P_FLOOR`] for an
+    /// inversion, 0 for the exact zeros of a trivial case (no swimmers, `t = 0`, `κ = 0`).
+    pub floor: f64,
+}
+
+impl PredRow {
+    /// `P(|Δx| > x)`, or `None` when it is below [`PredRow::floor`] (never a negative
+    /// probability).
+    pub fn exceed_resolved(&self) -> Option<Estimate> {
+        (self.exceed.value >= self.floor).then_some(self.exceed)
+    }
+
+    /// The density at `x` (1/length), or `None` when `x · density` is below
+    /// [`PredRow::floor`] (the inversion's floor as a probability per unit of `ln x`) or the
+    /// exceedance is (the density, a derivative, is the less accurate of the two).
+    pub fn density_resolved(&self) -> Option<Estimate> {
+        let resolved =
+            self.exceed_resolved().is_some() && self.x * self.density.value >= self.floor;
+        resolved.then_some(self.density)
+    }
 }
 
 /// The prediction at one time.
@@ -226,6 +256,7 @@ fn trivial(cfg: &PdfPredictConfig, t: f64) -> TimePrediction {
                 x,
                 exceed: zero,
                 density: zero,
+                floor: 0.0,
             })
             .collect(),
         samples: 0,
@@ -319,6 +350,15 @@ pub fn predict_on(cfg: &PdfPredictConfig, driver: &Driver<BlockSums>) -> Option<
         times,
         wall_s: start.elapsed().as_secs_f64(),
     })
+}
+
+/// The default grid's rows up to the first whose exceedance is below the floor, which is kept
+/// to say where the floor was reached: beyond it the inversion resolves nothing.
+fn default_grid_end(mut rows: Vec<PredRow>) -> Vec<PredRow> {
+    if let Some(i) = rows.iter().position(|r| r.exceed_resolved().is_none()) {
+        rows.truncate(i + 1);
+    }
+    rows
 }
 
 /// The `q` grid points a time is expected to use (for the cost estimate): about 7 decades.
@@ -448,9 +488,15 @@ impl<'a> TimePlan<'a> {
                     x,
                     exceed: est(&fe),
                     density: est(&fd),
+                    floor: P_FLOOR,
                 }
             })
-            .collect();
+            .collect::<Vec<_>>();
+        let rows = if cfg.params.thresholds.is_none() {
+            default_grid_end(rows)
+        } else {
+            rows
+        };
         let log_phi = total
             .f
             .iter()
