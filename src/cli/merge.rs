@@ -189,7 +189,8 @@ fn stage(out: &mut OutputSet, file: &str, m: &Merged) -> Result<()> {
             }
         }
         Merged::Pdf(m) => {
-            super::pdf::stage_prediction(out, &m.prediction)?;
+            let near = m.prediction.times.iter().any(|t| t.near_field());
+            super::pdf::stage_prediction(out, &m.prediction, near)?;
             write_journal(out, file, &m.header, &m.entries)?;
             writeln!(
                 stdout.lock(),

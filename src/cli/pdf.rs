@@ -12,7 +12,9 @@ use stir::scene::error::fmt_num;
 use stir::scene::validate::{PDF_X_MAX, PDF_X_MIN};
 
 use stir::driver::Exec;
-use stir::estimate::pdf::{predict_with, PdfPredictConfig, PdfPredictParams, PdfPrediction};
+use stir::estimate::pdf::{
+    predict_with, PdfNear, PdfPredictConfig, PdfPredictParams, PdfPrediction,
+};
 use stir::model::Model;
 use stir::output::OutputSet;
 use stir::progress::Progress;
@@ -69,6 +71,11 @@ pub struct PdfArgs {
     /// default open space.
     #[arg(long = "box", allow_hyphen_values = true, value_parser = flags::parse_quantity)]
     side: Option<RawQuantity>,
+    /// Near radius R (length, > the swimmer radius): runs that pass within R of the tracer
+    /// move it in the full squirmer field, trapped rides included, as the engine's
+    /// effects.near_field; R replaces the exclusion radius. Rides are sampled on purpose.
+    #[arg(long, allow_hyphen_values = true, value_parser = flags::parse_quantity)]
+    near_radius: Option<RawQuantity>,
     /// Exclusion horizon T (time, ≥ every --t): the run in progress at t is examined for the
     /// exclusion up to T, as the engine examines runs up to its last output time. Default:
     /// the last --t.
@@ -128,6 +135,66 @@ pub struct PdfRow {
     pub note: String,
 }
 
+/// One row of `stir pdf --near-radius R --csv`: a [`PdfRow`] and the single-jump rates of the
+/// three contributions (`stir::estimate::pdf::PredRow::rates`).
+#[derive(Debug, Clone, Serialize)]
+pub struct PdfNearRow {
+    pub t: f64,
+    pub x: f64,
+    pub p_x: Option<f64>,
+    pub p_x_stderr: Option<f64>,
+    pub density: Option<f64>,
+    pub density_stderr: Option<f64>,
+    pub rate_far: f64,
+    pub rate_far_stderr: f64,
+    pub rate_close: f64,
+    pub rate_close_stderr: f64,
+    pub rate_rides: f64,
+    pub rate_rides_stderr: f64,
+    pub note: String,
+}
+
+/// The rows of a near-field prediction.
+pub fn near_rows(p: &PdfPrediction) -> Vec<PdfNearRow> {
+    p.times
+        .iter()
+        .flat_map(|tp| {
+            tp.rows.iter().map(move |r| {
+                let (pe, d) = (r.exceed_resolved(), r.density_resolved());
+                let z = stir::stats::Estimate {
+                    value: 0.0,
+                    stderr: 0.0,
+                };
+                let [f, c, ride] = r.rates.unwrap_or([z; 3]);
+                PdfNearRow {
+                    t: tp.t,
+                    x: r.x,
+                    p_x: pe.map(|e| e.value),
+                    p_x_stderr: pe.map(|e| e.stderr),
+                    density: d.map(|e| e.value),
+                    density_stderr: d.map(|e| e.stderr),
+                    rate_far: f.value,
+                    rate_far_stderr: f.stderr,
+                    rate_close: c.value,
+                    rate_close_stderr: c.stderr,
+                    rate_rides: ride.value,
+                    rate_rides_stderr: ride.stderr,
+                    note: floor_note(r),
+                }
+            })
+        })
+        .collect()
+}
+
+/// The CSV of a prediction's rows: [`PdfNearRow`]s with the near field, else [`PdfRow`]s.
+pub fn prediction_csv(p: &PdfPrediction, near: bool) -> Result<Vec<u8>> {
+    Ok(if near {
+        stir::output::csv_of(&near_rows(p))?
+    } else {
+        stir::output::csv_of(&rows(p))?
+    })
+}
+
 /// What `note` (and the console) says of a row's values below the floor; empty when both are
 /// resolved.
 fn floor_note(r: &stir::estimate::pdf::PredRow) -> String {
@@ -183,7 +250,15 @@ pub fn config(a: &PdfArgs) -> Result<(Scene, PdfPredictConfig)> {
         (None, None) => Some(100.0.into()),
     }
     .filter(|_| a.run_law != Some(RunLawArg::Infinite));
-    let raw = model.raw_scene("pdf", lambda, bc, side)?;
+    let mut raw = model.raw_scene("pdf", lambda, bc, side)?;
+    if let Some(r) = &a.near_radius {
+        // As a scene's effects.near_field: the same checks (R > a), and R becomes the far
+        // field's exclusion radius (with --exclusion refused).
+        raw.effects.near_field = Some(stir::scene::raw::RawNearField {
+            radius: Some(r.clone()),
+            tolerance: None,
+        });
+    }
     let scene = flags::validate(raw)?;
     let t_flag = flags::flag_values(&scene, "--t", &a.t, Kind::Time)?;
     let x_flag = match &a.x {
@@ -237,11 +312,18 @@ pub fn config(a: &PdfArgs) -> Result<(Scene, PdfPredictConfig)> {
         Some(DrrStop::Samples(n)) => n,
         _ => DEFAULT_SAMPLES as u64,
     };
+    let near = scene.effects.near_field.map(|n| PdfNear {
+        radius: n.radius,
+        tolerance: n.tolerance,
+        lift_body_starts: false,
+        capture: PdfNear::default_capture(&scene.swimmer, &scene.run_law),
+    });
     let cfg = PdfPredictConfig {
         model: Model::from_scene(&scene),
         params: PdfPredictParams {
             times,
             horizon,
+            near,
             samples,
             thresholds: x_flag,
         },
@@ -267,8 +349,8 @@ pub fn phi_rows(p: &PdfPrediction) -> Vec<PhiRow> {
 
 /// Stage a prediction's `prediction.csv` (exceedances and densities, the rows of
 /// `stir pdf --csv`) and `log_phi.csv` (those of `stir pdf --phi --csv`) in `out`.
-pub fn stage_prediction(out: &mut OutputSet, p: &PdfPrediction) -> Result<()> {
-    out.write("prediction.csv", &stir::output::csv_of(&rows(p))?)?;
+pub fn stage_prediction(out: &mut OutputSet, p: &PdfPrediction, near: bool) -> Result<()> {
+    out.write("prediction.csv", &prediction_csv(p, near)?)?;
     out.write("log_phi.csv", &stir::output::csv_of(&phi_rows(p))?)?;
     Ok(())
 }
@@ -307,7 +389,7 @@ fn predict_journaled(
         }
         return Ok(None);
     };
-    stage_prediction(&mut out, &p)?;
+    stage_prediction(&mut out, &p, cfg.params.near.is_some())?;
     super::run::commit_with_scene(out, scene)?;
     Ok(Some(p))
 }
@@ -386,7 +468,7 @@ fn print_prediction(
         return Ok(());
     }
     if a.csv {
-        stir::output::write_csv_to(&mut out, &rows(p))?;
+        out.write_all(&prediction_csv(p, cfg.params.near.is_some())?)?;
         return Ok(());
     }
     let m = &cfg.model;
@@ -411,6 +493,16 @@ fn print_prediction(
             "  (swimmer units: lengths, x and σ_x in a, times in a/V, n in 1/a³; {u})"
         )?;
     }
+    if let Some(nf) = &cfg.params.near {
+        writeln!(
+            out,
+            "  near field: runs within R = {} move the tracer in the full field (R replaces ε), \
+             tolerance {:e}; capture weight {} (rides drawn on purpose). rate far / close / \
+             rides: swimmers per tracer that alone move it by |Δx| > x, by what their path did \
+             (far field only / close passes / a ride); no floor",
+            nf.radius, nf.tolerance, nf.capture
+        )?;
+    }
     for tp in &p.times {
         writeln!(
             out,
@@ -424,11 +516,25 @@ fn print_prediction(
             tp.q.len(),
             tp.phi_top
         )?;
-        writeln!(
+        let near = tp.near_field();
+        if near {
+            let n = &tp.near;
+            writeln!(
+                out,
+                "  near runs {}, rides {}, integrator steps {}; capture draws {} ({} void), their \
+                 extra integrations {}",
+                n.near_runs, n.rides, n.steps, n.drawn, n.void, n.capture_runs
+            )?;
+        }
+        write!(
             out,
             "  {:>12} {:>13} {:>10} {:>13} {:>10}",
             "x", "P(|Δx|>x)", "stderr", "density", "stderr"
         )?;
+        if near {
+            write!(out, " {:>19} {:>19} {:>19}", "rate far", "close", "rides")?;
+        }
+        writeln!(out)?;
         let mut below = false;
         for r in &tp.rows {
             let cell = |e: Option<stir::stats::Estimate>| match e {
@@ -437,17 +543,23 @@ fn print_prediction(
             };
             let (p, d) = (r.exceed_resolved(), r.density_resolved());
             below |= p.is_none() || d.is_none();
-            writeln!(out, "  {:>12.4e} {} {}", r.x, cell(p), cell(d))?;
+            write!(out, "  {:>12.4e} {} {}", r.x, cell(p), cell(d))?;
+            for e in r.rates.iter().flatten() {
+                write!(out, " {:>19}", format!("{:.4e}±{:.1e}", e.value, e.stderr))?;
+            }
+            writeln!(out)?;
         }
         if below {
             writeln!(
                 out,
                 "  <{f}: below the inversion's floor (P < {f}, or x·density < {f} for the \
                  density): not resolved{}",
-                if cfg.params.thresholds.is_none() {
-                    "; the default grid stops at the first such threshold"
-                } else {
-                    ""
+                match (cfg.params.thresholds.is_none(), near) {
+                    (true, false) => "; the default grid stops at the first such threshold",
+                    (true, true) => {
+                        "; the default grid reaches 2λ, then stops at the first such threshold"
+                    }
+                    (false, _) => "",
                 },
                 f = fmt_num(stir::estimate::pdf::P_FLOOR)
             )?;

@@ -3,7 +3,8 @@
 //! run geometries. [`scan`]: sweeps of `D/D_bulk` against `λ/L`. [`split`]: the
 //! entrainment–reorientation split of the full model's diffusivity in open space, its
 //! entrainment part in [`entrainment`]. [`pdf`]: the time-free prediction of the displacement
-//! distribution `P_t(Δx)` through its characteristic function, inverted by [`pdf_invert`].
+//! distribution `P_t(Δx)` through its characteristic function, inverted by [`pdf_invert`], with
+//! the near field and its trapped rides in [`pdf_near`].
 
 pub mod chain;
 pub mod drr;
@@ -11,6 +12,7 @@ mod drr_units;
 pub mod entrainment;
 pub mod pdf;
 pub mod pdf_invert;
+pub mod pdf_near;
 mod pdf_sample;
 pub(crate) mod proposal;
 pub mod scan;

@@ -56,6 +56,8 @@ use std::time::Instant;
 use rayon::prelude::*;
 
 use super::pdf_invert::{density_functional, exceedance_functional};
+use super::pdf_near::CLASSES;
+pub use super::pdf_near::{NearCounts, PdfNear};
 pub use super::pdf_sample::BlockSums;
 use super::pdf_sample::Sampler;
 use super::proposal::finite_or_zero;
@@ -109,6 +111,10 @@ pub struct PdfPredictParams {
     pub horizon: f64,
     /// Samples per time (rounded up to whole blocks).
     pub samples: u64,
+    /// The near field (`stir pdf --near-radius`, [`PdfNear`]); `None`: the far field alone.
+    /// With it the model's exclusion radius is not used: the near radius takes its place.
+    #[serde(default)]
+    pub near: Option<PdfNear>,
     /// Thresholds `x > 0` (length); `None`: 8 per decade from `0.03/q½` to `3000/q½`, where
     /// `φ(q½) = 1/2` (per time), ending at the first threshold whose exceedance is below
     /// [`P_FLOOR`].
@@ -148,6 +154,12 @@ pub struct PredRow {
     pub exceed: Estimate,
     /// Density of `|Δx|` at `x` (1/length).
     pub density: Estimate,
+    /// With the near field: the expected number of swimmers that alone move the tracer by
+    /// `|Δx| > x` (`n ∫ P(|Δx₁| > x) d³r`, the tail's single-jump rate, which `exceed` approaches
+    /// where it is small), split by what the swimmer's path did: `[far field only, close
+    /// passes without a ride, at least one ride]`. Plain Monte Carlo sums (no inversion, so no
+    /// floor), errors from the per-sample spread with the importance weights.
+    pub rates: Option<[Estimate; 3]>,
     /// The floor below which `exceed` (and `x · density`) is not resolved: [`P_FLOOR`] for an
     /// inversion, 0 for the exact zeros of a trivial case (no swimmers, `t = 0`, `κ = 0`).
     pub floor: f64,
@@ -191,6 +203,8 @@ pub struct TimePrediction {
     pub runs: u64,
     /// Runs excluded by `ε`.
     pub excluded_runs: u64,
+    /// The near field's counters (zero without it).
+    pub near: NearCounts,
 }
 
 /// The whole prediction.
@@ -200,6 +214,13 @@ pub struct PdfPrediction {
     pub times: Vec<TimePrediction>,
     /// Wall time (s).
     pub wall_s: f64,
+}
+
+impl TimePrediction {
+    /// Whether the prediction had the near field (its rows carry the contributions' rates).
+    pub fn near_field(&self) -> bool {
+        self.rows.iter().any(|r| r.rates.is_some())
+    }
 }
 
 impl PdfPrediction {
@@ -256,12 +277,14 @@ fn trivial(cfg: &PdfPredictConfig, t: f64) -> TimePrediction {
                 x,
                 exceed: zero,
                 density: zero,
+                rates: cfg.params.near.map(|_| [zero; 3]),
                 floor: 0.0,
             })
             .collect(),
         samples: 0,
         runs: 0,
         excluded_runs: 0,
+        near: NearCounts::default(),
     }
 }
 
@@ -352,13 +375,29 @@ pub fn predict_on(cfg: &PdfPredictConfig, driver: &Driver<BlockSums>) -> Option<
     })
 }
 
-/// The default grid's rows up to the first whose exceedance is below the floor, which is kept
-/// to say where the floor was reached: beyond it the inversion resolves nothing.
-fn default_grid_end(mut rows: Vec<PredRow>) -> Vec<PredRow> {
-    if let Some(i) = rows.iter().position(|r| r.exceed_resolved().is_none()) {
+/// The default grid's rows up to the first at or beyond `keep` whose exceedance is below the
+/// floor, which is kept to say where the floor was reached: beyond it the inversion resolves
+/// nothing.
+fn default_grid_end(mut rows: Vec<PredRow>, keep: f64) -> Vec<PredRow> {
+    if let Some(i) = rows
+        .iter()
+        .position(|r| r.x >= keep && r.exceed_resolved().is_none())
+    {
         rows.truncate(i + 1);
     }
     rows
+}
+
+/// How far the default grid reaches at time `t` whatever the floor: with the near field, `2λ̄`
+/// (rides and re-captures carry the tracer by up to several run lengths; their rates are
+/// resolved below the inversion's floor), at most `2Vt`; 0 without it.
+fn near_reach(cfg: &PdfPredictConfig, t: f64) -> f64 {
+    if cfg.params.near.is_none() {
+        return 0.0;
+    }
+    let vt = cfg.model.swimmer.speed * t;
+    let lam = cfg.model.run_law.mean();
+    2.0 * if lam.is_finite() { lam.min(vt) } else { vt }
 }
 
 /// The `q` grid points a time is expected to use (for the cost estimate): about 7 decades.
@@ -368,7 +407,7 @@ pub const EXPECTED_Q_POINTS: f64 = 7.0 * Q_PER_DECADE;
 fn run_blocks(s: &Sampler, q: &[f64], m: u64, first: u64, count: u64) -> Vec<BlockSums> {
     (first..first + count)
         .into_par_iter()
-        .map(|b| s.block(q, (m << 32) | b, BLOCK))
+        .map(|b| s.block(q, &[], (m << 32) | b, BLOCK))
         .collect()
 }
 
@@ -415,11 +454,10 @@ impl<'a> TimePlan<'a> {
         let lo_idx = lp[..hi_idx].iter().rposition(|&l| l > -1e-10).unwrap_or(0);
         let half_idx = lp.iter().position(|&l| l < -std::f64::consts::LN_2);
         let q_half = half_idx.map_or(coarse[hi_idx], |i| coarse[i]);
-        let xs = cfg
-            .params
-            .thresholds
-            .clone()
-            .unwrap_or_else(|| log_grid(0.03 / q_half, 3000.0 / q_half, 8.0));
+        let xs = cfg.params.thresholds.clone().unwrap_or_else(|| {
+            let top = (3000.0 / q_half).max(near_reach(cfg, t));
+            log_grid(0.03 / q_half, top, 8.0)
+        });
         let x_max = xs.iter().copied().fold(0.0, f64::max);
         let q_lo = coarse[lo_idx].min(1e-2 / x_max.max(f64::MIN_POSITIVE));
         let q = log_grid(q_lo, coarse[hi_idx], Q_PER_DECADE);
@@ -440,7 +478,11 @@ impl<'a> TimePlan<'a> {
         let groups = groups_per_time(self.cfg);
         let mut acc = BlockSums::new(self.q.len());
         for b in g * blocks / groups..(g + 1) * blocks / groups {
-            acc.merge(&self.sampler.block(&self.q, (self.m << 32) | b, BLOCK));
+            acc.merge(
+                &self
+                    .sampler
+                    .block(&self.q, &self.xs, (self.m << 32) | b, BLOCK),
+            );
         }
         acc
     }
@@ -473,7 +515,8 @@ impl<'a> TimePlan<'a> {
         let s2_ref = finite_or_zero(d0 * total.var.mean()).max(0.0);
         let rows = xs
             .iter()
-            .map(|&x| {
+            .enumerate()
+            .map(|(i, &x)| {
                 let fe = exceedance_functional(q, x, s2_ref);
                 let fd = density_functional(q, x, s2_ref);
                 let est = |f: &super::pdf_invert::Functional| {
@@ -488,12 +531,25 @@ impl<'a> TimePlan<'a> {
                     x,
                     exceed: est(&fe),
                     density: est(&fd),
+                    rates: cfg.params.near.map(|_| {
+                        std::array::from_fn(|c| {
+                            let t = total
+                                .rates
+                                .get(i * CLASSES + c)
+                                .copied()
+                                .unwrap_or_default();
+                            Estimate {
+                                value: d0 * t.mean(),
+                                stderr: d0 * t.stderr(),
+                            }
+                        })
+                    }),
                     floor: P_FLOOR,
                 }
             })
             .collect::<Vec<_>>();
         let rows = if cfg.params.thresholds.is_none() {
-            default_grid_end(rows)
+            default_grid_end(rows, near_reach(cfg, self.t))
         } else {
             rows
         };
@@ -522,6 +578,7 @@ impl<'a> TimePlan<'a> {
             samples: total.var.n,
             runs: total.runs,
             excluded_runs: total.excluded,
+            near: total.near,
         }
     }
 }
