@@ -66,7 +66,7 @@ fn check_csv(text: &str, default_grid: bool) -> usize {
         let num = |c: &str| -> Option<f64> { (!c.is_empty()).then(|| c.parse().expect(c)) };
         match num(&r[2]) {
             Some(p) => {
-                assert!(p >= P_FLOOR && p <= 1.0 + 1e-3, "row {i}: p_x {p}");
+                assert!((P_FLOOR..=1.0 + 1e-3).contains(&p), "row {i}: p_x {p}");
                 assert!(num(&r[3]).is_some_and(|s| s >= 0.0), "row {i}: {r:?}");
             }
             None => {

@@ -80,6 +80,7 @@ fn base(
         params: PdfPredictParams {
             times,
             horizon,
+            near: None,
             samples: 20_000,
             thresholds: None,
         },

@@ -1010,6 +1010,7 @@ fn pdf<'py>(py: Python<'py>, kw: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<
         params: PdfPredictParams {
             times,
             horizon,
+            near: None,
             samples,
             thresholds,
         },
