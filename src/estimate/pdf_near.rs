@@ -78,12 +78,23 @@ impl PdfNear {
     /// The default capture weight for the swimmer `sw` and run law `law`: the split's
     /// ([`crate::estimate::split_capture::CaptureWeights::default_for`], which follows the
     /// rides' share of `D_total`), at most [`PdfNear::DEFAULT_CAPTURE_CAP`] so that the
-    /// distribution's core, which the far-field components sample, keeps most of the samples;
-    /// 0 without a closed region (`|β| ≤ 3/4`).
+    /// distribution's core, which the far-field components sample, keeps most of the samples,
+    /// and at least [`PdfNear::DEFAULT_CAPTURE_MIN`] where the swimmer has a closed region: the
+    /// split turns its components off where the rides carry little of `D`, but beyond a few
+    /// `a` the rides are the whole tail of `P(|Δx| > x)`. 0 without a closed region
+    /// (`|β| ≤ 3/4`) and for infinite runs.
     pub fn default_capture(sw: &SwimmerParams, law: &RunLaw) -> f64 {
+        let closed = ClosedRegion::new(&Squirmer::new(sw)).is_some();
+        if !closed || matches!(law, RunLaw::Infinite) {
+            return 0.0;
+        }
         let w = crate::estimate::split_capture::CaptureWeights::default_for(sw, law);
-        w.capture.min(Self::DEFAULT_CAPTURE_CAP)
+        w.capture
+            .clamp(Self::DEFAULT_CAPTURE_MIN, Self::DEFAULT_CAPTURE_CAP)
     }
+
+    /// See [`PdfNear::default_capture`] (the split's own lower clamp).
+    pub const DEFAULT_CAPTURE_MIN: f64 = 0.05;
 
     /// See [`PdfNear::default_capture`].
     pub const DEFAULT_CAPTURE_CAP: f64 = 0.3;
