@@ -80,6 +80,7 @@ fn fixed_tracers_agree_with_stir_pdf_and_stir_drr() {
             horizon: times[times.len() - 1],
             samples: num("dense", "pdf_samples") as u64,
             thresholds: s.measures.pdf.as_ref().and_then(|p| p.exceed.clone()),
+            near: None,
         },
         exec: Exec {
             seed: num("dense", "pdf_seed") as u64,

@@ -9,19 +9,13 @@ use serde::{Deserialize, Serialize};
 use std::fmt;
 
 /// `measure.drr.chain`: `"auto"` or an integer.
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, Default, PartialEq)]
 pub enum RawChain {
-    /// The string `"auto"`.
+    /// The string `"auto"` (the default).
+    #[default]
     Auto,
     /// An integer (range-checked in validation).
     Lags(i64),
-}
-
-impl Default for RawChain {
-    /// `"auto"`.
-    fn default() -> RawChain {
-        RawChain::Auto
-    }
 }
 
 /// `measure.msd.times` and the other grids: a log spec or a list, whose values may carry units
