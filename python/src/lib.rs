@@ -1413,7 +1413,6 @@ fn msd_dict<'py>(py: Python<'py>, r: &stir::engine::MsdResult) -> PyResult<Bound
     Ok(d)
 }
 
-/// The native module `stir._stir`.
 // ---------------------------------------------------------------------------------------------
 // Straight passes (`stir pass`).
 
@@ -1558,6 +1557,7 @@ fn straight_pass<'py>(
     Ok(d)
 }
 
+/// The native module `stir._stir`.
 #[pymodule]
 fn _stir(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
