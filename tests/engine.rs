@@ -405,6 +405,14 @@ fn assert_finite_csv(bytes: &[u8]) {
                 assert!(matches!(cell, "complete" | "partial"), "status {cell:?}");
                 continue;
             }
+            // The tracers' model (`[tracers] motion`, or time stepping's moving tracers).
+            if header.get(j) == Some(&"motion") {
+                assert!(
+                    matches!(cell, "advected" | "fixed" | "moving"),
+                    "motion {cell:?}"
+                );
+                continue;
+            }
             if header.get(j) == Some(&"shard") {
                 assert!(
                     cell.is_empty() || stir::ops::Shard::parse(cell).is_some(),
