@@ -13,10 +13,8 @@ use crate::scene::raw::{
     RawTimes, RawTimestep,
 };
 use crate::scene::{
-    ChainLength, DrrMeasure, DrrStop, Effects, Measures, MsdMeasure, MsdMethod, PdfMeasure,
-    SplitMeasure, Sweep,
+    ChainLength, DrrMeasure, DrrStop, Effects, Measures, MsdMeasure, MsdMethod, Sweep,
 };
-use crate::swimmer::RunLaw;
 use crate::units::Kind;
 
 /// `[measure.drr]` (it needs the far field).
@@ -240,7 +238,12 @@ fn msd_method(
 impl Ctx<'_> {
     /// A positive grid, `{ log = [from, to, points] }` or a list of finite numbers > 0, of
     /// `kind` (`None`: plain numbers only, a ratio).
-    fn grid(&self, key: &str, t: RawTimes, kind: Option<Kind>) -> Result<Vec<f64>, SceneError> {
+    pub(super) fn grid(
+        &self,
+        key: &str,
+        t: RawTimes,
+        kind: Option<Kind>,
+    ) -> Result<Vec<f64>, SceneError> {
         let value = |q: &RawQuantity| match kind {
             Some(k) => self.qty(key, q, k),
             None => self.plain(key, q),
@@ -379,7 +382,7 @@ impl Ctx<'_> {
     }
 
     /// `measure.msd.times` → sorted, unique times in `[0, duration]`.
-    fn times(&self, t: RawTimes, duration: f64) -> Result<Vec<f64>, SceneError> {
+    pub(super) fn times(&self, t: RawTimes, duration: f64) -> Result<Vec<f64>, SceneError> {
         let key = "measure.msd.times";
         match t {
             RawTimes::Log {
@@ -543,165 +546,4 @@ pub(super) fn raw(m: &Measures) -> RawMeasures {
         split,
         pdf,
     }
-}
-
-/// `[measure.pdf]` (it observes the `[measure.msd]` run: its times must be output times of
-/// that run; thresholds are lengths in `[PDF_X_MIN·a, PDF_X_MAX·a]`, `a` the swimmer radius).
-pub(super) fn pdf(
-    c: &Ctx,
-    m: RawPdf,
-    msd: Option<&MsdMeasure>,
-    radius: f64,
-) -> Result<PdfMeasure, SceneError> {
-    let Some(msd) = msd else {
-        return Err(c.rule(
-            "measure.pdf",
-            "needs [measure.msd]: the histograms are recorded on the event engine's run",
-        ));
-    };
-    let Some(t) = m.times else {
-        return Err(c.rule(
-            "measure.pdf.times",
-            "missing required key (output times, each one of measure.msd.times)",
-        ));
-    };
-    let key = "measure.pdf.times";
-    let wanted = c
-        .times(t, msd.duration)
-        .map_err(|e| e.rename_key(|k| (k == "measure.msd.times").then(|| key.to_string())))?;
-    // Matched, not merged into the engine's output times: adding times would change the MSD
-    // run's rows and its default fit, so the pdf only picks times the MSD run already has.
-    let mut times = Vec::with_capacity(wanted.len());
-    for w in wanted {
-        let hit = msd
-            .times
-            .iter()
-            .find(|&&t| (t - w).abs() <= 1e-9 * t.abs().max(w.abs()));
-        match hit {
-            Some(&t) => times.push(t),
-            None => {
-                return Err(c.value(
-                    key,
-                    format!("[..., {}, ...]", Num(w)),
-                    "every time must be one of measure.msd.times (the histograms are taken at the \
-                     engine's output times; add it there)",
-                ))
-            }
-        }
-    }
-    times.dedup();
-    let exceed = match m.exceed {
-        None => None,
-        Some(raw) => {
-            let (lo, hi) = (PDF_X_MIN * radius, PDF_X_MAX * radius);
-            if raw.is_empty() || raw.len() > MAX_GRID_POINTS as usize {
-                return Err(c.value(
-                    "measure.pdf.exceed",
-                    format!("[... {} values]", raw.len()),
-                    format!("must list 1 to {MAX_GRID_POINTS} thresholds"),
-                ));
-            }
-            let mut v = c.qty_list("measure.pdf.exceed", &raw, Kind::Length)?;
-            if let Some(bad) =
-                (0..v.len()).find(|&i| !(v[i].is_finite() && v[i] >= lo && v[i] <= hi))
-            {
-                return Err(c.value(
-                    "measure.pdf.exceed",
-                    raw[bad].to_string(),
-                    format!(
-                        "every threshold must be a length in [1e-9·radius, 1e6·radius] = [{}, {}]",
-                        Num(lo),
-                        Num(hi)
-                    ),
-                ));
-            }
-            v.sort_by(f64::total_cmp);
-            v.dedup();
-            Some(v)
-        }
-    };
-    Ok(PdfMeasure { times, exceed })
-}
-
-/// Smallest `measure.pdf.exceed` threshold, in swimmer radii (the histograms' stated range).
-pub const PDF_X_MIN: f64 = 1e-9;
-/// Largest `measure.pdf.exceed` threshold, in swimmer radii.
-pub const PDF_X_MAX: f64 = 1e6;
-
-/// `[measure.split]` (it needs `effects.near_field` and open space).
-pub(super) fn split(
-    c: &Ctx,
-    m: RawSplit,
-    effects: &Effects,
-    side: Option<f64>,
-    beta: f64,
-    run_law: RunLaw,
-) -> Result<SplitMeasure, SceneError> {
-    if effects.near_field.is_none() {
-        return Err(c.rule(
-            "measure.split",
-            "needs effects.near_field (add `near_field = {}` under [effects])",
-        ));
-    }
-    if side.is_some() {
-        return Err(c.rule(
-            "measure.split",
-            "the split is defined in open space (remove [domain] or use bc = \"unbounded\")",
-        ));
-    }
-    if matches!(run_law, RunLaw::Infinite) {
-        return Err(c.rule(
-            "measure.split",
-            "needs finite runs (swimmer.run.law = \"fixed\" or \"exponential\")",
-        ));
-    }
-    // The stopping rule and the chain are `[measure.drr]`'s keys, checked by its rules.
-    let raw_drr = RawDrr {
-        samples: m.samples,
-        rel_error: m.rel_error,
-        max_samples: m.max_samples,
-        chain: m.chain,
-    };
-    let with_far = Effects {
-        far_field: Some(crate::scene::FarField { exclusion: 0.0 }),
-        ..*effects
-    };
-    let d = drr(c, Some(raw_drr), &with_far)
-        .map_err(|e| {
-            e.rename_key(|k| {
-                k.strip_prefix("measure.drr")
-                    .map(|r| format!("measure.split{r}"))
-            })
-        })?
-        .expect("a [measure.drr] table was given");
-    let betas = m.betas.unwrap_or_else(|| vec![beta]);
-    if betas.is_empty() {
-        return Err(c.value(
-            "measure.split.betas",
-            "[]".into(),
-            "must list at least one β",
-        ));
-    }
-    for &b in &betas {
-        if !(b.is_finite() && b.abs() <= super::MAX_ABS_BETA) {
-            return Err(c.value(
-                "measure.split.betas",
-                Num(b).to_string(),
-                format!(
-                    "must be finite numbers with |beta| ≤ {}",
-                    Num(super::MAX_ABS_BETA)
-                ),
-            ));
-        }
-    }
-    let lambdas = match m.lambdas {
-        Some(l) => c.grid("measure.split.lambdas", l, Some(Kind::Length))?,
-        None => vec![run_law.mean()],
-    };
-    Ok(SplitMeasure {
-        betas,
-        lambdas,
-        stop: d.stop,
-        chain: d.chain,
-    })
 }

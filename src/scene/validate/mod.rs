@@ -15,11 +15,13 @@
 mod derived;
 mod effects;
 mod measures;
+mod pdf;
 mod quantity;
 mod space;
+mod split;
 mod swimmer;
 
-pub use measures::{PDF_X_MAX, PDF_X_MIN};
+pub use pdf::{PDF_X_MAX, PDF_X_MIN};
 
 pub use derived::{
     MAX_D_BULK, MAX_LENGTH, MAX_LENGTH_RATIO, MAX_MSD_SCALE, MAX_TICKS, MIN_D_BULK, MIN_LENGTH,
@@ -73,31 +75,26 @@ pub fn density_from_volume_fraction(phi: f64, radius: f64) -> f64 {
     phi / (4.0 * std::f64::consts::PI / 3.0 * radius * radius * radius)
 }
 
-/// Check every value of `raw`, fill in defaults and resolve derived quantities.
-/// `file_label` is what error messages name as the source (a path, or `command line`).
-/// Returns the first error found, in file order (version first).
-pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
-    let c = Ctx {
-        file: file_label,
-        scale: None,
-    };
-    match raw.version {
-        None => {
-            return Err(c.rule(
-                "version",
-                format!("missing required key (this stir reads `version = {SCHEMA_VERSION}`)"),
-            ))
-        }
-        Some(v) if v != i64::from(SCHEMA_VERSION) => {
-            return Err(c.value(
-                "version",
-                v.to_string(),
-                format!("this stir reads scene version {SCHEMA_VERSION}"),
-            ))
-        }
-        Some(_) => {}
+/// `version`: required, and this stir's [`SCHEMA_VERSION`].
+fn check_version(c: &Ctx, version: Option<i64>) -> Result<(), SceneError> {
+    match version {
+        None => Err(c.rule(
+            "version",
+            format!("missing required key (this stir reads `version = {SCHEMA_VERSION}`)"),
+        )),
+        Some(v) if v != i64::from(SCHEMA_VERSION) => Err(c.value(
+            "version",
+            v.to_string(),
+            format!("this stir reads scene version {SCHEMA_VERSION}"),
+        )),
+        Some(_) => Ok(()),
     }
-    let name = match raw.name {
+}
+
+/// `name`: required, a folder name (no control characters, separators or leading dot) of at
+/// most [`MAX_NAME_BYTES`].
+fn check_name(c: &Ctx, name: Option<String>) -> Result<String, SceneError> {
+    match name {
         None => return Err(c.rule("name", "missing required key (a string)")),
         Some(n) => {
             if n.trim().is_empty()
@@ -137,9 +134,21 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
                     ),
                 ));
             }
-            n
+            Ok(n)
         }
+    }
+}
+
+/// Check every value of `raw`, fill in defaults and resolve derived quantities.
+/// `file_label` is what error messages name as the source (a path, or `command line`).
+/// Returns the first error found, in file order (version first).
+pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
+    let c = Ctx {
+        file: file_label,
+        scale: None,
     };
+    check_version(&c, raw.version)?;
+    let name = check_name(&c, raw.name)?;
 
     let (swimmer, run_law, tumble, units) = swimmer::check(&c, raw.swimmer)?;
     // Every other value with a unit is converted to the swimmer units the radius and speed set.
@@ -162,18 +171,11 @@ pub fn validate(raw: RawScene, file_label: &str) -> Result<Scene, SceneError> {
     };
     let split = match raw.measure.split {
         None => None,
-        Some(m) => Some(measures::split(
-            &c,
-            m,
-            &effects,
-            side,
-            swimmer.beta,
-            run_law,
-        )?),
+        Some(m) => Some(split::split(&c, m, &effects, side, swimmer.beta, run_law)?),
     };
     let pdf = match raw.measure.pdf {
         None => None,
-        Some(m) => Some(measures::pdf(&c, m, msd.as_ref(), radius)?),
+        Some(m) => Some(pdf::pdf(&c, m, msd.as_ref(), radius)?),
     };
     let settings = run(&c, &raw.run)?;
     let scene = Scene {
