@@ -24,6 +24,10 @@ struct Reference {
     coverage_lo: f64,
     coverage_hi: f64,
     exclusion_lambdas: Vec<f64>,
+    tiny_lambda: f64,
+    tiny_box: f64,
+    tiny_seeds: u64,
+    tiny_samples: u64,
 }
 
 fn reference() -> Reference {
@@ -198,6 +202,26 @@ fn exclusion_matches_quadrature_of_the_capsule_integral() {
             r.ratio.stderr
         );
         assert!(exact < 1.0);
+    }
+}
+
+/// Runs far shorter than the exclusion radius in a large box (issue: at λ = 1e-6, L = 250 the
+/// seeds gave 2.5e-12 ± 0.6e-12 to 1.6e-11 ± 1.0e-11, every run excluded but a rare few): every
+/// seed agrees with the open-space quadrature (λ ≪ L, so the box changes nothing).
+#[test]
+fn runs_much_shorter_than_the_exclusion_are_estimated_with_honest_errors_in_a_box() {
+    let re = reference();
+    let (lambda, side) = (re.tiny_lambda, re.tiny_box);
+    let exact = capsule_integral(lambda, 1.0) / (8.0 * std::f64::consts::PI * lambda);
+    for seed in 1..=re.tiny_seeds {
+        let cfg = config(Domain::periodic(side), lambda, 1.0, re.tiny_samples, seed);
+        let r = estimate_drr(&cfg).unwrap();
+        assert!(
+            z(&r, exact).abs() < re.z_max && r.ratio.stderr < 0.05 * exact,
+            "seed {seed}: estimate {} ± {}, quadrature {exact}",
+            r.ratio.value,
+            r.ratio.stderr
+        );
     }
 }
 

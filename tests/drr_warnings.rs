@@ -132,14 +132,32 @@ fn a_tumble_law_that_never_decorrelates_is_refused_with_an_automatic_chain() {
 
 #[test]
 fn every_run_excluded_says_that_zero_is_no_measurement() {
-    let o = stir(&["drr", "--lambda", "1e-8", "--samples", "4096", "--quiet"]);
+    // In a box smaller than the exclusion radius every run passes within ε of its tracer.
+    let o = stir(&[
+        "drr",
+        "--bc",
+        "periodic",
+        "--box",
+        "3",
+        "--exclusion",
+        "10",
+        "--lambda",
+        "1",
+        "--samples",
+        "4096",
+        "--quiet",
+    ]);
     let out = text(&o.stdout);
     assert!(o.status.success());
     assert!(out.contains("= 0.000000 ± 0.000e0"), "{out}");
     assert!(
-        out.contains("warning: every one of the 4096 runs passed within"),
+        out.contains("warning: every one of the 131072 runs passed within"),
         "{out}"
     );
+    // Runs far shorter than ε in open space: the radial draws reach past ε (their scale is ε,
+    // not λ), so the estimate is a measurement, not a warning.
+    let o = stir(&["drr", "--lambda", "1e-8", "--samples", "4096", "--quiet"]);
+    assert!(!text(&o.stdout).contains("warning"), "{}", text(&o.stdout));
     // Most runs excluded but some contributing: an estimate, no warning.
     let o = stir(&["drr", "--lambda", "0.1", "--samples", "4096", "--quiet"]);
     assert!(!text(&o.stdout).contains("warning"), "{}", text(&o.stdout));

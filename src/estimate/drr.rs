@@ -372,7 +372,12 @@ pub fn result_from_blocks(cfg: &DrrConfig, tallies: &[BlockTally], wall_s: f64) 
 pub fn estimate_drr_on(cfg: &DrrConfig, driver: &Driver<BlockTally>, first: u64) -> DrrResult {
     let start = Instant::now();
     let lags = cfg.lags();
-    let prop = Proposal::new(cfg.model.domain, cfg.model.run_law.mean());
+    // The radial scale is the run length, or the exclusion radius when that is larger: the
+    // integrand lives outside the exclusion capsule, at ρ ≳ ε, and a scale λ ≪ ε would put
+    // all but a fraction λ/ε of the radial draws inside it (every run excluded, and the
+    // estimate carried by a few rare draws, with error bars that do not cover each other).
+    let scale = cfg.model.run_law.mean().max(cfg.model.exclusion);
+    let prop = Proposal::new(cfg.model.domain, scale);
     // One vector path for the whole estimate (see `SimdPath::folds`).
     let path = SimdPath::detect().folds();
     let blocks = drr_blocks(&cfg.stop);

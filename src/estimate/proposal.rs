@@ -69,14 +69,15 @@ pub(crate) struct Proposal {
     /// Mixture weights (uniform, start, end); sum to 1.
     pub(crate) w_uniform: f64,
     pub(crate) w_ends: f64,
-    /// The radial component, of scale `R = λ̄` (at most `L/2`), truncated at `L/2` in a box.
+    /// The radial component, of scale `R` (the mean run length, or the fast estimator's
+    /// exclusion radius when larger; at most `L/2`), truncated at `L/2` in a box.
     radial: Radial,
     /// `1 / V_box` (0 in open space).
     pub(crate) inv_volume: f64,
 }
 
 impl Proposal {
-    pub(crate) fn new(domain: Domain, mean_run: f64) -> Proposal {
+    pub(crate) fn new(domain: Domain, scale: f64) -> Proposal {
         let (rho_max, inv_volume, w_uniform) = match domain.side() {
             None => (f64::INFINITY, 0.0, 0.0),
             Some(l) => (0.5 * l, 1.0 / (l * l * l), 0.2),
@@ -84,7 +85,7 @@ impl Proposal {
         Proposal {
             w_uniform,
             w_ends: 0.5 * (1.0 - w_uniform),
-            radial: Radial::new(mean_run, rho_max),
+            radial: Radial::new(scale, rho_max),
             inv_volume,
         }
     }
