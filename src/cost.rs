@@ -299,9 +299,21 @@ pub fn estimate_pdf_predict(cfg: &crate::estimate::pdf::PdfPredictConfig) -> Wor
         e.sampled_runs += runs;
         e.folded_pieces += runs * extra_pieces(&m.domain, lam.min(m.swimmer.speed * t));
         e.pdf_q_evaluations += per_time * EXPECTED_Q_POINTS;
+        if cfg.params.near.is_some() {
+            e.near_pairs += per_time * PDF_NEAR_INTEGRATIONS;
+        }
     }
     e
 }
+
+/// The near field's work per sample of `stir pdf --near-radius`, in engine near-pair
+/// integrations ([`NEAR_PAIR_UNITS`] each): the close runs and the capture components' extra
+/// integrations, 1–3 per sample of 17–40 integrator steps in all. Measured against the far
+/// field alone (`--samples 2e6`, 2 threads, R_near = 3 a, load about 2): 35 µs more per sample
+/// at β = 2, λ = 100 a, t = 10³; 24 µs at β = 2, λ = 20 a in a box of 20 a, t = 50 and 200;
+/// 11 µs at β = 1, λ = 30 a, t = 100. The largest sets the constant, so that the gate never
+/// underestimates (it overestimates the other two by 1.5× and 3.3×).
+pub const PDF_NEAR_INTEGRATIONS: f64 = 20.0;
 
 /// Every point of a sweep of `base` (see [`crate::estimate::scan::run_sweep`]).
 pub fn estimate_sweep(base: &DrrConfig, sweep: &crate::scene::Sweep) -> WorkEstimate {
