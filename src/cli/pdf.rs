@@ -389,29 +389,53 @@ fn print_prediction(
     let stdout = std::io::stdout();
     let mut out = stdout.lock();
     if a.phi {
-        let rows = phi_rows(p);
-        if a.csv {
-            stir::output::write_csv_to(&mut out, &rows)?;
-        } else {
-            writeln!(
-                out,
-                "{:>10} {:>12} {:>13} {:>10}",
-                "t", "q", "log φ", "stderr"
-            )?;
-            for r in &rows {
-                writeln!(
-                    out,
-                    "{:>10} {:>12.4e} {:>13.5e} {:>10.2e}",
-                    r.t, r.q, r.log_phi, r.log_phi_stderr
-                )?;
-            }
-        }
-        return Ok(());
+        return print_phi(&mut out, p, a.csv);
     }
     if a.csv {
         out.write_all(&prediction_csv(p, cfg.params.near.is_some())?)?;
         return Ok(());
     }
+    print_header(&mut out, cfg, units)?;
+    for tp in &p.times {
+        print_time(&mut out, cfg, tp)?;
+    }
+    writeln!(
+        out,
+        "cost: {:.3} s wall, {:.3e} samples/s",
+        p.wall_s,
+        p.samples_per_s()
+    )?;
+    Ok(())
+}
+
+/// `stir pdf --phi`: `log φ_t(q)` as a table, or as CSV.
+fn print_phi(out: &mut impl Write, p: &PdfPrediction, csv: bool) -> Result<()> {
+    let rows = phi_rows(p);
+    if csv {
+        stir::output::write_csv_to(out, &rows)?;
+        return Ok(());
+    }
+    writeln!(
+        out,
+        "{:>10} {:>12} {:>13} {:>10}",
+        "t", "q", "log φ", "stderr"
+    )?;
+    for r in &rows {
+        writeln!(
+            out,
+            "{:>10} {:>12.4e} {:>13.5e} {:>10.2e}",
+            r.t, r.q, r.log_phi, r.log_phi_stderr
+        )?;
+    }
+    Ok(())
+}
+
+/// The table's header: the model, the units and the near field.
+fn print_header(
+    out: &mut impl Write,
+    cfg: &PdfPredictConfig,
+    units: Option<stir::units::Scale>,
+) -> Result<()> {
     let m = &cfg.model;
     let domain = match m.domain.side() {
         Some(l) => format!("periodic box L = {l}"),
@@ -444,73 +468,75 @@ fn print_prediction(
             nf.radius, nf.tolerance, nf.capture
         )?;
     }
-    for tp in &p.times {
-        writeln!(
-            out,
-            "t = {}: σ_x² = {:.5e} ± {:.2e} ({} samples, {} runs, {} excluded; {} q points, φ(q_max) = {:.1e})",
-            tp.t,
-            tp.var_x.value,
-            tp.var_x.stderr,
-            tp.samples,
-            tp.runs,
-            tp.excluded_runs,
-            tp.q.len(),
-            tp.phi_top
-        )?;
-        let near = tp.near_field();
-        if near {
-            let n = &tp.near;
-            writeln!(
-                out,
-                "  near runs {}, rides {}, integrator steps {}; capture draws {} ({} void), their \
-                 extra integrations {}",
-                n.near_runs, n.rides, n.steps, n.drawn, n.void, n.capture_runs
-            )?;
-        }
-        write!(
-            out,
-            "  {:>12} {:>13} {:>10} {:>13} {:>10}",
-            "x", "P(|Δx|>x)", "stderr", "density", "stderr"
-        )?;
-        if near {
-            write!(out, " {:>19} {:>19} {:>19}", "rate far", "close", "rides")?;
-        }
-        writeln!(out)?;
-        let mut below = false;
-        for r in &tp.rows {
-            let cell = |e: Option<stir::stats::Estimate>| match e {
-                Some(e) => format!("{:>13.5e} {:>10.2e}", e.value, e.stderr),
-                None => format!("{:>13} {:>10}", format!("<{}", fmt_num(r.floor)), ""),
-            };
-            let (p, d) = (r.exceed_resolved(), r.density_resolved());
-            below |= p.is_none() || d.is_none();
-            write!(out, "  {:>12.4e} {} {}", r.x, cell(p), cell(d))?;
-            for e in r.rates.iter().flatten() {
-                write!(out, " {:>19}", format!("{:.4e}±{:.1e}", e.value, e.stderr))?;
-            }
-            writeln!(out)?;
-        }
-        if below {
-            writeln!(
-                out,
-                "  <{f}: below the inversion's floor (P < {f}, or x·density < {f} for the \
-                 density): not resolved{}",
-                match (cfg.params.thresholds.is_none(), near) {
-                    (true, false) => "; the default grid stops at the first such threshold",
-                    (true, true) => {
-                        "; the default grid reaches 2λ, then stops at the first such threshold"
-                    }
-                    (false, _) => "",
-                },
-                f = fmt_num(stir::estimate::pdf::P_FLOOR)
-            )?;
-        }
-    }
+    Ok(())
+}
+
+/// The table of one output time: its variance and counts, then one row per threshold, values
+/// below the inversion's floor shown as such.
+fn print_time(
+    out: &mut impl Write,
+    cfg: &PdfPredictConfig,
+    tp: &stir::estimate::pdf::TimePrediction,
+) -> Result<()> {
     writeln!(
         out,
-        "cost: {:.3} s wall, {:.3e} samples/s",
-        p.wall_s,
-        p.samples_per_s()
+        "t = {}: σ_x² = {:.5e} ± {:.2e} ({} samples, {} runs, {} excluded; {} q points, φ(q_max) = {:.1e})",
+        tp.t,
+        tp.var_x.value,
+        tp.var_x.stderr,
+        tp.samples,
+        tp.runs,
+        tp.excluded_runs,
+        tp.q.len(),
+        tp.phi_top
     )?;
+    let near = tp.near_field();
+    if near {
+        let n = &tp.near;
+        writeln!(
+            out,
+            "  near runs {}, rides {}, integrator steps {}; capture draws {} ({} void), their \
+             extra integrations {}",
+            n.near_runs, n.rides, n.steps, n.drawn, n.void, n.capture_runs
+        )?;
+    }
+    write!(
+        out,
+        "  {:>12} {:>13} {:>10} {:>13} {:>10}",
+        "x", "P(|Δx|>x)", "stderr", "density", "stderr"
+    )?;
+    if near {
+        write!(out, " {:>19} {:>19} {:>19}", "rate far", "close", "rides")?;
+    }
+    writeln!(out)?;
+    let mut below = false;
+    for r in &tp.rows {
+        let cell = |e: Option<stir::stats::Estimate>| match e {
+            Some(e) => format!("{:>13.5e} {:>10.2e}", e.value, e.stderr),
+            None => format!("{:>13} {:>10}", format!("<{}", fmt_num(r.floor)), ""),
+        };
+        let (p, d) = (r.exceed_resolved(), r.density_resolved());
+        below |= p.is_none() || d.is_none();
+        write!(out, "  {:>12.4e} {} {}", r.x, cell(p), cell(d))?;
+        for e in r.rates.iter().flatten() {
+            write!(out, " {:>19}", format!("{:.4e}±{:.1e}", e.value, e.stderr))?;
+        }
+        writeln!(out)?;
+    }
+    if below {
+        writeln!(
+            out,
+            "  <{f}: below the inversion's floor (P < {f}, or x·density < {f} for the \
+             density): not resolved{}",
+            match (cfg.params.thresholds.is_none(), near) {
+                (true, false) => "; the default grid stops at the first such threshold",
+                (true, true) => {
+                    "; the default grid reaches 2λ, then stops at the first such threshold"
+                }
+                (false, _) => "",
+            },
+            f = fmt_num(stir::estimate::pdf::P_FLOOR)
+        )?;
+    }
     Ok(())
 }
