@@ -376,69 +376,8 @@ fn msd(c: &Ctx, scene: &Scene, explicit_times: bool) -> Result<(), SceneError> {
     } else {
         ("measure.msd.duration", Num(m.duration).to_string())
     };
-    let speed = scene.swimmer.speed;
-    let tau = scene.run_law.mean() / speed;
-    match scene.run_law {
-        RunLaw::Infinite => {
-            let ratio = speed * t_last / scene.swimmer.radius;
-            if ratio > MAX_LENGTH_RATIO {
-                return Err(c.value(
-                    key,
-                    shown,
-                    format!(
-                        "straight swimmers run V·t = {} radii by the last output time t = {}; at most {} \
-                         (positions must still resolve the swimmer)",
-                        sci(ratio),
-                        Num(t_last),
-                        Num(MAX_LENGTH_RATIO)
-                    ),
-                ));
-            }
-        }
-        _ => {
-            if t_last / tau > MAX_TICKS {
-                return Err(c.value(
-                    key,
-                    shown,
-                    format!(
-                        "the last output time t = {} is {} mean run times τ̄ = λ̄/V = {}; at most {} \
-                         (event times must stay resolved: t + τ̄ > t)",
-                        Num(t_last),
-                        sci(t_last / tau),
-                        Num(tau),
-                        Num(MAX_TICKS)
-                    ),
-                ));
-            }
-        }
-    }
-    let mut scale = 0.0;
-    if let Some(th) = scene.effects.thermal {
-        let side = scene.domain.side().unwrap_or(f64::INFINITY);
-        let h = th
-            .step
-            .unwrap_or(if tau.is_finite() { tau } else { side / speed })
-            .min(t_last);
-        if h > 0.0 && t_last / h > MAX_TICKS {
-            let (k, v) = match th.step {
-                Some(s) => ("effects.thermal.step", Num(s).to_string()),
-                None => (key, shown.clone()),
-            };
-            return Err(c.value(
-                k,
-                v,
-                format!(
-                    "the last output time t = {} is {} thermal steps h = {}; at most {} \
-                     (the thermal clock must stay resolved)",
-                    Num(t_last),
-                    sci(t_last / h),
-                    Num(h),
-                    Num(MAX_TICKS)
-                ),
-            ));
-        }
-        scale += th.diffusivity;
-    }
+    run_clock(c, scene, t_last, key, &shown)?;
+    let mut scale = thermal_clock(c, scene, t_last, key, &shown)?;
     if scene.effects.far_field.is_some() {
         scale += scene.swimmer.d_bulk(scene.suspension.density);
     }
@@ -464,4 +403,93 @@ fn msd(c: &Ctx, scene: &Scene, explicit_times: bool) -> Result<(), SceneError> {
         ));
     }
     Ok(())
+}
+
+/// The last output time `t_last` (set by `key`, shown as `shown`) against the run clock: a
+/// straight swimmer's path must still resolve the swimmer, and event times must stay resolved.
+fn run_clock(
+    c: &Ctx,
+    scene: &Scene,
+    t_last: f64,
+    key: &str,
+    shown: &str,
+) -> Result<(), SceneError> {
+    let speed = scene.swimmer.speed;
+    let tau = scene.run_law.mean() / speed;
+    match scene.run_law {
+        RunLaw::Infinite => {
+            let ratio = speed * t_last / scene.swimmer.radius;
+            if ratio > MAX_LENGTH_RATIO {
+                return Err(c.value(
+                    key,
+                    shown.to_string(),
+                    format!(
+                        "straight swimmers run V·t = {} radii by the last output time t = {}; at most {} \
+                         (positions must still resolve the swimmer)",
+                        sci(ratio),
+                        Num(t_last),
+                        Num(MAX_LENGTH_RATIO)
+                    ),
+                ));
+            }
+        }
+        _ => {
+            if t_last / tau > MAX_TICKS {
+                return Err(c.value(
+                    key,
+                    shown.to_string(),
+                    format!(
+                        "the last output time t = {} is {} mean run times τ̄ = λ̄/V = {}; at most {} \
+                         (event times must stay resolved: t + τ̄ > t)",
+                        Num(t_last),
+                        sci(t_last / tau),
+                        Num(tau),
+                        Num(MAX_TICKS)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// The last output time against the thermal clock (its step must stay resolved); returns the
+/// thermal diffusivity `D_T` (0 without thermal noise).
+fn thermal_clock(
+    c: &Ctx,
+    scene: &Scene,
+    t_last: f64,
+    key: &str,
+    shown: &str,
+) -> Result<f64, SceneError> {
+    let speed = scene.swimmer.speed;
+    let tau = scene.run_law.mean() / speed;
+    let mut scale = 0.0;
+    if let Some(th) = scene.effects.thermal {
+        let side = scene.domain.side().unwrap_or(f64::INFINITY);
+        let h = th
+            .step
+            .unwrap_or(if tau.is_finite() { tau } else { side / speed })
+            .min(t_last);
+        if h > 0.0 && t_last / h > MAX_TICKS {
+            let (k, v) = match th.step {
+                Some(s) => ("effects.thermal.step", Num(s).to_string()),
+                None => (key, shown.to_string()),
+            };
+            return Err(c.value(
+                k,
+                v,
+                format!(
+                    "the last output time t = {} is {} thermal steps h = {}; at most {} \
+                     (the thermal clock must stay resolved)",
+                    Num(t_last),
+                    sci(t_last / h),
+                    Num(h),
+                    Num(MAX_TICKS)
+                ),
+            ));
+        }
+        scale += th.diffusivity;
+    }
+    Ok(scale)
 }
