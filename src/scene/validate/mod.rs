@@ -95,7 +95,7 @@ fn check_version(c: &Ctx, version: Option<i64>) -> Result<(), SceneError> {
 /// most [`MAX_NAME_BYTES`].
 fn check_name(c: &Ctx, name: Option<String>) -> Result<String, SceneError> {
     match name {
-        None => return Err(c.rule("name", "missing required key (a string)")),
+        None => Err(c.rule("name", "missing required key (a string)")),
         Some(n) => {
             if n.trim().is_empty()
                 || n.chars()
