@@ -22,31 +22,25 @@ use stir::scene::parse_str;
 use stir::stats::Estimate;
 use stir::swimmer::{RunLaw, SwimmerParams, TumbleLaw};
 
-fn data() -> &'static toml::Table {
-    static D: OnceLock<toml::Table> = OnceLock::new();
+#[path = "support/data.rs"]
+mod support_data;
+
+fn data() -> &'static support_data::Data {
+    static D: OnceLock<support_data::Data> = OnceLock::new();
     D.get_or_init(|| {
-        toml::from_str(include_str!("data/pdf_near.toml")).expect("tests/data/pdf_near.toml")
+        support_data::Data::parse(
+            include_str!("data/pdf_near.toml"),
+            "tests/data/pdf_near.toml",
+        )
     })
 }
 
 fn num(table: &str, key: &str) -> f64 {
-    let v = &data()[table][key];
-    v.as_float()
-        .or_else(|| v.as_integer().map(|i| i as f64))
-        .unwrap_or_else(|| panic!("{table}.{key} is not a number"))
+    data().num(table, key)
 }
 
 fn floats(table: &str, key: &str) -> Vec<f64> {
-    data()[table][key]
-        .as_array()
-        .expect("an array")
-        .iter()
-        .map(|v| {
-            v.as_float()
-                .or_else(|| v.as_integer().map(|i| i as f64))
-                .expect("a number")
-        })
-        .collect()
+    data().floats(table, key)
 }
 
 fn list(v: &[f64]) -> String {
