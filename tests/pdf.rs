@@ -22,7 +22,7 @@ use stir::engine::{run_msd, run_realizations, MsdResult, RunRange};
 use stir::measure::pdf::{PdfObserver, PdfPlan, PdfSums, Quantization, HIGH_UNITS};
 use stir::measure::pdf_options;
 use stir::measure::pdf_stats::{x_groups, ExceedRow, PdfResult};
-use stir::measure::{Observer, RealizationSums, Snapshot, Sums};
+use stir::measure::{Observer, ObserverSums, RealizationSums, Snapshot, Sums};
 use stir::scene::{parse_str, Scene};
 use stir::tails::{fit_tail, TailConfig, Weighted};
 
@@ -448,6 +448,20 @@ fn one_tracer_and_one_output_time() {
     assert!(svg.contains("no data"));
 }
 
+/// The stored sums of one observation at t = 1 of tracers displaced by `xs` along x (0 along
+/// y and z), by an observer of `plan`.
+fn observe_x(plan: &PdfPlan, xs: &[f64]) -> ObserverSums {
+    let zeros = vec![0.0; xs.len()];
+    let mut obs = Box::new(PdfObserver::new(plan));
+    obs.observe(&Snapshot {
+        m: 0,
+        t: 1.0,
+        total: [xs, &zeros, &zeros],
+        channels: &[],
+    });
+    obs.finish()
+}
+
 #[test]
 fn the_range_is_1e_minus_9_to_1e6_radii_and_nothing_is_dropped() {
     let q = Quantization::for_radius(2.0);
@@ -471,15 +485,7 @@ fn the_range_is_1e_minus_9_to_1e6_radii_and_nothing_is_dropped() {
         f64::NAN,
         f64::INFINITY,
     ];
-    let zeros = vec![0.0; xs.len()];
-    let mut obs = Box::new(PdfObserver::new(&plan));
-    obs.observe(&Snapshot {
-        m: 0,
-        t: 1.0,
-        total: [&xs, &zeros, &zeros],
-        channels: &[],
-    });
-    let stored = obs.finish();
+    let stored = observe_x(&plan, &xs);
     let p = PdfSums::decode(&stored).expect("pdf sums");
     let bx = &p.x[0];
     assert_eq!(bx.total(), 3 * xs.len() as u64, "every value counted");
@@ -548,15 +554,7 @@ fn exact_exceedances_count_strictly_above_the_requested_thresholds() {
     let plan = PdfPlan::new(&[1.0], &[1.0], 1.0, &[2.0, 1.0, 2.0]);
     assert_eq!(plan.exceed, vec![1.0, 2.0]);
     let xs = [1.0, 1.0 + 1e-9, 1.0 - 1e-9, -2.0, 2.001, f64::INFINITY];
-    let zeros = vec![0.0; xs.len()];
-    let mut obs = Box::new(PdfObserver::new(&plan));
-    obs.observe(&Snapshot {
-        m: 0,
-        t: 1.0,
-        total: [&xs, &zeros, &zeros],
-        channels: &[],
-    });
-    let stored = obs.finish();
+    let stored = observe_x(&plan, &xs);
     let p = PdfSums::decode(&stored).expect("pdf sums").into_owned();
     assert_eq!(p.quantization, q);
     assert_eq!(p.thresholds, vec![1.0, 2.0]);
