@@ -132,7 +132,8 @@ fn a_tumble_law_that_never_decorrelates_is_refused_with_an_automatic_chain() {
 
 #[test]
 fn every_run_excluded_says_that_zero_is_no_measurement() {
-    // In a box smaller than the exclusion radius every run passes within ε of its tracer.
+    // In a box smaller than the exclusion radius every run passes within ε of its tracer
+    // (4096 chains of 30 runs: the mixing bound stops the chain at 15 lags at λ/L = 1/3).
     let o = stir(&[
         "drr",
         "--bc",
@@ -151,7 +152,7 @@ fn every_run_excluded_says_that_zero_is_no_measurement() {
     assert!(o.status.success());
     assert!(out.contains("= 0.000000 ± 0.000e0"), "{out}");
     assert!(
-        out.contains("warning: every one of the 131072 runs passed within"),
+        out.contains("warning: every one of the 122880 runs passed within"),
         "{out}"
     );
     // Runs far shorter than ε in open space: the radial draws reach past ε (their scale is ε,

@@ -17,7 +17,10 @@
 //! modules and the estimators ran on one driver; `pdfpred_open` was re-recorded when the default
 //! grid of `stir pdf` came to stop at the inversion's floor (issue 22 item 4: 24 rows with P
 //! below 1e-6, 7 of them negative, gone, a `note` column added; every value left is the same
-//! bit for bit). A column of the expected file that the binary
+//! bit for bit). `scan_small/scan.csv` and `periodic_far/drr.csv` were re-recorded when the fast
+//! estimator's box chains became antithetic pairs and the mixing bound stopped `periodic_far`'s
+//! automatic chain at 15 lags (issue 25; every value moved by less than 1σ, every error bar
+//! shrank or stayed). A column of the expected file that the binary
 //! no longer writes must be a counter that is 0 there. To record a new scene (never to silence
 //! a difference), run the binary on it and strip the `wall_s` and `simd` columns.
 

@@ -273,16 +273,17 @@ fn work_beyond_the_limits_is_refused_before_anything_is_written() {
         ],
         "100000 output times",
     );
-    // Periodic runs far longer than the box: the fold's pieces.
+    // Periodic runs far longer than the box: the fold's pieces (chains of 4 runs: the mixing
+    // bound needs 2 lags this far past the box).
     let o = stir(
         tmp.path(),
-        &["drr", "--bc", "periodic", "--box", "50", "--lambda", "1e5"],
+        &["drr", "--bc", "periodic", "--box", "50", "--lambda", "1e6"],
     );
     assert_refused(
         &o,
         2,
         &["command line: estimated work", "folded pieces", "--force"],
-        "drr λ/L = 2000",
+        "drr λ/L = 2e4",
     );
     // λ = 1e20 in a box of 50: beyond the floating-point limits, whatever --force says.
     let o = stir(

@@ -163,6 +163,64 @@ impl ChainBuf {
         q
     }
 
+    /// Evaluate the runs after the placed vertex `v` forwards (from `x_v`), setting
+    /// `x_{v+1..M}` and their displacements; returns `Σ w_vertex q_radial(x_j)` over the vertices
+    /// it reached. With [`ChainBuf::backward`], the two halves of [`ChainBuf::evaluate`], so that
+    /// an antithetic partner re-evaluates only the half it changed.
+    #[inline(always)]
+    pub(crate) fn forward<I: Isa>(
+        &mut self,
+        domain: &Domain,
+        v: usize,
+        (prop, w_vertex): (&Proposal, f64),
+        eps2: f64,
+        excluded: &mut u64,
+    ) -> f64 {
+        let mut q = 0.0;
+        for j in v..self.k.len() {
+            let e = run_effect_on::<I>(domain, &self.x[j], &self.k[j], self.s[j]);
+            self.x[j + 1] = e.end;
+            q += w_vertex * prop.radial_density(e.end.norm_squared());
+            record(&mut self.d, excluded, j, &e, eps2);
+        }
+        q
+    }
+
+    /// The runs before the placed vertex `v`, backwards from `x_v` (see [`ChainBuf::forward`]).
+    #[inline(always)]
+    pub(crate) fn backward<I: Isa>(
+        &mut self,
+        domain: &Domain,
+        v: usize,
+        (prop, w_vertex): (&Proposal, f64),
+        eps2: f64,
+        excluded: &mut u64,
+    ) -> f64 {
+        let mut q = 0.0;
+        for j in (0..v).rev() {
+            let e = run_effect_on::<I>(domain, &self.x[j + 1], &(-self.k[j]), self.s[j]);
+            self.x[j] = e.end;
+            q += w_vertex * prop.radial_density(e.end.norm_squared());
+            record(&mut self.d, excluded, j, &e, eps2);
+        }
+        q
+    }
+
+    /// The sample's integrands with importance weight `w`: `out[0]` the single-run one,
+    /// `out[l]` the lag-`l` one (`2 C_l w`), `l = 1..=lags`, as [`ChainBuf::tally`] computes them.
+    #[inline(always)]
+    pub(crate) fn integrands(&self, lags: u32, w: f64, out: &mut [f64]) {
+        let m = self.k.len();
+        let n0 = padded(3 * m);
+        let c0 = dot(&self.d[..n0], &self.d[..n0]) / m as f64;
+        out[0] = finite_or_zero(c0 * w);
+        for (l, o) in out.iter_mut().enumerate().take(lags as usize + 1).skip(1) {
+            let n3 = padded(3 * (m - l));
+            let cl = dot(&self.d[..n3], &self.d[3 * l..3 * l + n3]) / (m - l) as f64;
+            *o = finite_or_zero(2.0 * cl * w);
+        }
+    }
+
     /// The sample's integrands with importance weight `w`, into the block's tallies.
     #[inline(always)]
     pub(crate) fn tally(&self, lags: u32, w: f64, t: &mut BlockTally) {
@@ -181,6 +239,17 @@ impl ChainBuf {
         }
         t.pair.push(long, single);
     }
+}
+
+/// Push one sample's integrands `vals` ([`ChainBuf::integrands`]) into the block's tallies.
+#[inline(always)]
+pub(crate) fn push_integrands(vals: &[f64], t: &mut BlockTally) {
+    let mut long = vals[0];
+    for (l, &c) in vals.iter().enumerate().skip(1) {
+        t.lags[l - 1].push(c);
+        long += c;
+    }
+    t.pair.push(long, vals[0]);
 }
 
 /// Store run `j`'s displacement in the flat buffer `d`, zeroed (and counted in `excluded`)

@@ -40,7 +40,7 @@
 use std::time::Instant;
 
 pub use super::chain::{chain_runs, BlockTally};
-use super::chain::{ChainBuf, Proposal};
+use super::chain::{push_integrands, ChainBuf, Proposal};
 use crate::domain::Boundary;
 use crate::driver::{self, Driver, Exec, PoolError};
 use crate::model::Model;
@@ -76,6 +76,9 @@ pub struct DrrConfig {
     pub chain: ChainLength,
     /// Seed and threads.
     pub exec: Exec,
+    /// Sample antithetic pairs where they are valid ([`antithetic`]; on by default). Off only
+    /// to test them against the plain chains.
+    pub antithetic: bool,
 }
 
 /// Why a configuration cannot be estimated.
@@ -128,6 +131,7 @@ impl DrrConfig {
             stop,
             chain,
             exec,
+            antithetic: true,
         }
     }
 
@@ -156,6 +160,10 @@ impl DrrConfig {
     }
 }
 
+/// The largest relative tail `2 μ*^m/(1 − μ*)` of `D₁` ([`super::mixing::tail_bound`]) that the
+/// automatic chain leaves out when it stops early on the mixing bound ([`lags`]).
+pub const MIXING_TAIL: f64 = 1e-5;
+
 /// Number of correlation lags of `chain` for `model`: as given, or chosen automatically.
 ///
 /// Automatic rule: a tumble law with mean cosine `g` keeps memory over `l` runs like `|g|^l`;
@@ -166,7 +174,37 @@ impl DrrConfig {
 /// of `D_bulk` (checked by `tests/drr.rs::chain_length_is_converged`). Uniform tumbles in open
 /// space are uncorrelated (the Oseen field is transverse, the mean of the next run's
 /// displacement longitudinal), so 0 lags there.
+///
+/// In a periodic box with uniform tumbles the lags after `m` add at most
+/// `2 μ*^m/(1 − μ*)` of `D₁` ([`super::mixing`]: the positions forget their start at the rate
+/// `μ*` per run). When fewer than [`BOX_LAGS`] lags bring that below [`MIXING_TAIL`], the chain
+/// stops there: 6 lags at `λ = L` (fixed runs), 3 at `λ = 10 L`. The omitted lags cost as much
+/// as the others and, being near zero, add only variance.
 pub fn lags(model: &Model, chain: ChainLength) -> u32 {
+    let memory = memory_lags(model, chain);
+    match (chain, mixing_lags(model)) {
+        (ChainLength::Auto, Some(m)) => memory.min(m),
+        _ => memory,
+    }
+}
+
+/// The lags the mixing bound allows in `model`'s domain, when it applies (a periodic box,
+/// uniform tumbles) and needs fewer than [`BOX_LAGS`].
+pub fn mixing_lags(model: &Model) -> Option<u32> {
+    let side = match (model.domain.boundary(), model.domain.side()) {
+        (Boundary::Periodic, Some(l)) => l,
+        _ => return None,
+    };
+    if !matches!(model.tumble, crate::swimmer::TumbleLaw::Uniform) {
+        return None;
+    }
+    let mu = super::mixing::second_eigenvalue(&model.run_law, side);
+    super::mixing::lags_for(mu, MIXING_TAIL, BOX_LAGS)
+}
+
+/// [`lags`] without the mixing bound: the tumble law's memory and, in a box, [`BOX_LAGS`]
+/// (the split's rule, whose near field the bound does not cover).
+pub fn memory_lags(model: &Model, chain: ChainLength) -> u32 {
     match chain {
         ChainLength::Lags(m) => m,
         ChainLength::Auto => {
@@ -294,6 +332,10 @@ fn run_block_on<I: Isa>(
     };
     let mut b = ChainBuf::new(m);
     let w_vertex = prop.w_ends * 2.0 / (m as f64 + 1.0);
+    if cfg.antithetic && antithetic(&cfg.model, m) {
+        run_antithetic::<I, _>(cfg, prop, lags, (&mut b, w_vertex), (n, &mut rng), &mut t);
+        return t;
+    }
     for _ in 0..n {
         b.draw(&cfg.model, &mut rng);
         let v = b.place(prop, domain, &mut rng);
@@ -306,6 +348,69 @@ fn run_block_on<I: Isa>(
         b.tally(lags, w, &mut t);
     }
     t
+}
+
+/// Whether the samples of `model` with chains of `m` runs are antithetic pairs
+/// ([`run_antithetic`]): uniform tumbles (each direction independent of the others, so
+/// reversing one keeps the chain's law) and at least two runs (a vertex shared by two runs).
+pub fn antithetic(model: &Model, m: usize) -> bool {
+    m >= 2 && matches!(model.tumble, crate::swimmer::TumbleLaw::Uniform)
+}
+
+/// [`run_block_on`]'s samples as antithetic pairs. A chain whose placed vertex `v` is shared by
+/// two runs is evaluated twice: as drawn, and with the direction of one of those two runs
+/// reversed (run `v`, or run `v − 1` when fewer runs lie before `v`), the other half of the
+/// chain and `x_v` kept, only the changed half re-evaluated. The sample is the mean of the two
+/// integrands, each with its own weight `1/q`.
+///
+/// Why: near the placed vertex the two runs' displacements are `≈ ±A_k(x_v)`, singular like
+/// `1/ρ`, and `A_{−k} = −A_k`; so reversing one of them flips the sign of the lag-1 product
+/// `Δ_{v−1}·Δ_v` and of that run's products with the rest of the chain, the integrands' largest
+/// fluctuations, and leaves `|Δ|²` as it was. With uniform tumbles the directions are
+/// independent and isotropic, so the partner is a chain of the same law, placed by the same
+/// rule: each of the two is an unbiased sample, and so is their mean.
+#[inline(always)]
+fn run_antithetic<I: Isa, R: rand::Rng + ?Sized>(
+    cfg: &DrrConfig,
+    prop: &Proposal,
+    lags: u32,
+    (b, w_vertex): (&mut ChainBuf, f64),
+    (n, rng): (u64, &mut R),
+    t: &mut BlockTally,
+) {
+    let eps2 = cfg.model.exclusion * cfg.model.exclusion;
+    let domain = &cfg.model.domain;
+    let m = b.k.len();
+    let pw = (prop, w_vertex);
+    let mut first = vec![0.0; lags as usize + 1];
+    let mut second = first.clone();
+    let mut unused = 0u64;
+    let weight = |q: f64| if q.is_finite() { 1.0 / q } else { 0.0 };
+    for _ in 0..n {
+        b.draw(&cfg.model, rng);
+        let v = b.place(prop, domain, rng);
+        let q_v = prop.w_uniform * prop.inv_volume
+            + w_vertex * prop.radial_density(b.x[v].norm_squared());
+        let fwd = b.forward::<I>(domain, v, pw, eps2, &mut t.excluded);
+        let bwd = b.backward::<I>(domain, v, pw, eps2, &mut t.excluded);
+        b.integrands(lags, weight(q_v + fwd + bwd), &mut first);
+        if v == 0 || v == m {
+            push_integrands(&first, t);
+            continue;
+        }
+        let q2 = if m - v <= v {
+            b.k[v] = -b.k[v];
+            q_v + b.forward::<I>(domain, v, pw, eps2, &mut unused) + bwd
+        } else {
+            b.k[v - 1] = -b.k[v - 1];
+            q_v + fwd + b.backward::<I>(domain, v, pw, eps2, &mut unused)
+        };
+        b.integrands(lags, weight(q2), &mut second);
+        for (a, c) in first.iter_mut().zip(&second) {
+            *a = 0.5 * (*a + c);
+        }
+        push_integrands(&first, t);
+    }
 }
 
 /// Run the estimator.

@@ -189,7 +189,7 @@ impl driver::Sums for SplitTally {
 pub fn split_lags(cfg: &SplitConfig) -> u32 {
     match cfg.chain {
         ChainLength::Lags(m) => m,
-        ChainLength::Auto => super::drr::lags(&cfg.model, cfg.chain).max(SPLIT_MIN_LAGS),
+        ChainLength::Auto => super::drr::memory_lags(&cfg.model, cfg.chain).max(SPLIT_MIN_LAGS),
     }
 }
 
