@@ -205,14 +205,42 @@ fn exclusion_matches_quadrature_of_the_capsule_integral() {
     }
 }
 
+/// The share of the open-space integral `∫ E_k|Δ|²` outside the exclusion sphere of radius `eps`
+/// that lies outside the cube of half-side `h`, for runs far shorter than `eps`: there
+/// `E_k|Δ|² ∝ ρ⁻⁴` (a point stresslet, isotropic once averaged over `k`), so the share is
+/// `∫_{outside cube} ρ⁻⁴ / ∫_{ρ > eps} ρ⁻⁴ = (eps/h)(1 − J/4π)`, with
+/// `J = ∫_{[-1,1]³ ∖ ball} ρ⁻⁴ d³x = ∫ dΩ (1 − max_i |u_i|)` by a midpoint rule on the sphere.
+fn outside_cube_share(eps: f64, h: f64) -> f64 {
+    let n = 600;
+    let mut j = 0.0;
+    for a in 0..n {
+        let mu = -1.0 + (a as f64 + 0.5) * 2.0 / n as f64;
+        let st = (1.0 - mu * mu).sqrt();
+        for b in 0..n {
+            let phi = (b as f64 + 0.5) * 2.0 * std::f64::consts::PI / n as f64;
+            let m = (st * phi.cos())
+                .abs()
+                .max((st * phi.sin()).abs())
+                .max(mu.abs());
+            j += 1.0 - m;
+        }
+    }
+    j *= (2.0 / n as f64) * (2.0 * std::f64::consts::PI / n as f64);
+    (eps / h) * (1.0 - j / (4.0 * std::f64::consts::PI))
+}
+
 /// Runs far shorter than the exclusion radius in a large box (issue: at λ = 1e-6, L = 250 the
 /// seeds gave 2.5e-12 ± 0.6e-12 to 1.6e-11 ± 1.0e-11, every run excluded but a rare few): every
-/// seed agrees with the open-space quadrature (λ ≪ L, so the box changes nothing).
+/// seed agrees with the open-space quadrature restricted to the cube. For a swimmer in the
+/// tracer's cube the minimum image is the swimmer itself, so the box integrand is the open-space
+/// one there; what the box leaves out is the far tail outside the cube, `(ε/h)(1 − J/4π)` of
+/// the whole (0.66% at L = 250), which the error bars resolve.
 #[test]
 fn runs_much_shorter_than_the_exclusion_are_estimated_with_honest_errors_in_a_box() {
     let re = reference();
     let (lambda, side) = (re.tiny_lambda, re.tiny_box);
-    let exact = capsule_integral(lambda, 1.0) / (8.0 * std::f64::consts::PI * lambda);
+    let open = capsule_integral(lambda, 1.0) / (8.0 * std::f64::consts::PI * lambda);
+    let exact = open * (1.0 - outside_cube_share(1.0, 0.5 * side));
     for seed in 1..=re.tiny_seeds {
         let cfg = config(Domain::periodic(side), lambda, 1.0, re.tiny_samples, seed);
         let r = estimate_drr(&cfg).unwrap();

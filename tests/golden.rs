@@ -17,10 +17,12 @@
 //! modules and the estimators ran on one driver; `pdfpred_open` was re-recorded when the default
 //! grid of `stir pdf` came to stop at the inversion's floor (issue 22 item 4: 24 rows with P
 //! below 1e-6, 7 of them negative, gone, a `note` column added; every value left is the same
-//! bit for bit). `scan_small/scan.csv` and `periodic_far/drr.csv` were re-recorded when the fast
-//! estimator's box chains became antithetic pairs and the mixing bound stopped `periodic_far`'s
-//! automatic chain at 15 lags (issue 25; every value moved by less than 1σ, every error bar
-//! shrank or stayed). A column of the expected file that the binary
+//! bit for bit). The fast estimator's box rows (`drr.csv` of `antipodal_exp_vmf`, `periodic_far`
+//! and `periodic_long_runs`, and `scan_small/scan.csv`) were re-recorded for issue 25: box
+//! chains with uniform tumbles became antithetic pairs, the mixing bound stopped `periodic_far`'s
+//! automatic chain at 15 lags, and the proposal's uniform weight became a function of `λ/L`.
+//! Of the 18 recorded ratios, 17 moved by less than 1σ and one by 2.1σ (`periodic_long_runs`,
+//! which a 400000-chain run of both builds, seed 5, puts 1.5σ apart). A column of the expected file that the binary
 //! no longer writes must be a counter that is 0 there. To record a new scene (never to silence
 //! a difference), run the binary on it and strip the `wall_s` and `simd` columns.
 

@@ -413,6 +413,29 @@ fn run_antithetic<I: Isa, R: rand::Rng + ?Sized>(
     }
 }
 
+/// The weight of the proposal's uniform component in a box: 0.05, except for periodic runs
+/// longer than the box side, where it rises (log-linearly in `λ̄/L`) to 0.5 at `λ̄ ≥ 4L`.
+///
+/// Short runs concentrate the integrand near the run ends, where the radial components put
+/// their draws; runs many times the box side spread it over the whole cube. Measured with
+/// `stir drr --beta 2 --box 250 --exclusion 1 --samples 1e6` (relative error × √(CPU s/2),
+/// weights 0.02–0.95): the best weight was 0.02–0.05 at `λ/L = 0.1` (12% below 0.2's figure),
+/// 0.05 at `λ/L = 1` in both conventions (2–5%), and 0.5–0.8 at `λ/L = 10` periodic (17%),
+/// where antipodal runs still did best with 0.05 (their displacements stay bounded, so the
+/// integrand keeps its peaks at the run ends).
+pub fn uniform_weight(model: &Model) -> f64 {
+    let Some(l) = model.domain.side() else {
+        return 0.0;
+    };
+    let x = model.run_law.mean() / l;
+    // NaN (a degenerate box) takes the short-run weight too.
+    if x.is_nan() || x <= 1.0 || model.domain.boundary() != Boundary::Periodic {
+        return 0.05;
+    }
+    // 0.05 · 10^(log10(x)/log10(4)) reaches 0.5 at x = 4.
+    (0.05 * x.powf(std::f64::consts::LN_10 / 4f64.ln())).min(0.5)
+}
+
 /// Run the estimator.
 ///
 /// # Errors
@@ -482,7 +505,7 @@ pub fn estimate_drr_on(cfg: &DrrConfig, driver: &Driver<BlockTally>, first: u64)
     // all but a fraction λ/ε of the radial draws inside it (every run excluded, and the
     // estimate carried by a few rare draws, with error bars that do not cover each other).
     let scale = cfg.model.run_law.mean().max(cfg.model.exclusion);
-    let prop = Proposal::new(cfg.model.domain, scale);
+    let prop = Proposal::with_uniform(cfg.model.domain, scale, uniform_weight(&cfg.model));
     // One vector path for the whole estimate (see `SimdPath::folds`).
     let path = SimdPath::detect().folds();
     let blocks = drr_blocks(&cfg.stop);

@@ -77,10 +77,17 @@ pub(crate) struct Proposal {
 }
 
 impl Proposal {
+    /// Radial scale `scale` (length); in a box, the uniform component has weight 0.2.
     pub(crate) fn new(domain: Domain, scale: f64) -> Proposal {
+        Proposal::with_uniform(domain, scale, 0.2)
+    }
+
+    /// Radial scale `scale` (length); in a box, the uniform component has weight `w_uniform`
+    /// (in `(0, 1)`; ignored in open space, where there is no uniform component).
+    pub(crate) fn with_uniform(domain: Domain, scale: f64, w_uniform: f64) -> Proposal {
         let (rho_max, inv_volume, w_uniform) = match domain.side() {
             None => (f64::INFINITY, 0.0, 0.0),
-            Some(l) => (0.5 * l, 1.0 / (l * l * l), 0.2),
+            Some(l) => (0.5 * l, 1.0 / (l * l * l), w_uniform),
         };
         Proposal {
             w_uniform,
