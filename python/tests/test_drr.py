@@ -161,8 +161,9 @@ def test_warnings_say_when_the_estimate_cannot_be_trusted():
     r = stir.drr(tumble="cos:-0.99", samples=4096)
     assert len(r.warnings) == 1 and "needs about 917 lags" in r.warnings[0], r.warnings
     # Every run excluded (a box smaller than the exclusion radius): 0 ± 0 is no measurement.
+    # 4096 chains of 30 runs: the mixing bound stops the chain at 15 lags at λ/L = 1/3.
     r = stir.drr(bc="periodic", box=3, exclusion=10, lam=1, samples=4096)
-    assert r.ratio == 0 and any("every one of the 131072 runs" in w for w in r.warnings)
+    assert r.ratio == 0 and any("every one of the 122880 runs" in w for w in r.warnings)
     # Runs far shorter than ε: the radial draws reach past ε, so this is a measurement.
     r = stir.drr(lam=1e-8, samples=4096)
     assert r.ratio > 0 and r.ratio_stderr < 0.1 * r.ratio and r.warnings == []
