@@ -29,7 +29,12 @@ use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
 use std::sync::OnceLock;
 
 #[cfg(target_arch = "x86_64")]
+mod avx2;
+#[cfg(target_arch = "x86_64")]
 mod avx512;
+
+#[cfg(target_arch = "x86_64")]
+pub(crate) use avx2::{F64x4x2, M64x4x2};
 
 #[cfg(target_arch = "x86_64")]
 pub(crate) use avx512::F64x8;
@@ -195,8 +200,39 @@ macro_rules! lane_by_lane_isa {
     };
 }
 lane_by_lane_isa!(Portable, run_portable);
-// SAFETY: an `Avx2` value is only used inside code that `dispatch` runs on a CPU with AVX2.
-lane_by_lane_isa!(Avx2, |k| unsafe { run_avx2(k) });
+// Off x86-64 there is no AVX2 code: the path is never available, and `Avx2` is the portable
+// code.
+#[cfg(not(target_arch = "x86_64"))]
+lane_by_lane_isa!(Avx2, run_portable);
+
+#[cfg(target_arch = "x86_64")]
+impl Isa for Avx2 {
+    const WIDE: bool = true;
+    type Wide = F64x4x2;
+    type WideMask = M64x4x2;
+    #[inline(always)]
+    fn load(a: &[f64; 8]) -> F64x4x2 {
+        F64x4x2::load(a)
+    }
+    #[inline(always)]
+    fn store(v: F64x4x2, a: &mut [f64; 8]) {
+        v.store(a)
+    }
+    #[inline(always)]
+    fn bits(m: M64x4x2) -> u8 {
+        m.bits()
+    }
+    #[inline(always)]
+    fn compact(flags: &[u8], out: &mut [u32]) -> usize {
+        compact_tail(flags, 0, 0, out)
+    }
+    #[inline(always)]
+    fn call<K: Kernel>(k: K) -> K::Out {
+        // SAFETY: `Avx2` code only runs inside `dispatch`'s AVX2 branch, on a CPU that has
+        // these features.
+        unsafe { run_avx2(k) }
+    }
+}
 
 #[cfg(target_arch = "x86_64")]
 impl Isa for Avx512 {
