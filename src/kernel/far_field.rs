@@ -348,6 +348,32 @@ fn lane_scalar(px: f64, py: f64, pz: f64, k: &Vector3<f64>, s: f64) -> Vector3<f
     run_displacement(&Vector3::new(px, py, pz), k, s)
 }
 
+/// One block of [`LANES`] lanes of [`batch_with`]: lane `l` is the run
+/// `p_l → p_l + s[l] k` (`p = [px, py, pz]`, length), its displacement (units of `κ/V`) into
+/// `d = [dx, dy, dz]`, equal to [`run_displacement`]'s (the lanes the closed form does not
+/// accept are recomputed by it).
+#[inline(always)]
+pub(crate) fn block_on<I: Isa>(
+    p: [&[f64; LANES]; 3],
+    k: &Vector3<f64>,
+    s: &[f64; LANES],
+    d: [&mut [f64; LANES]; 3],
+) {
+    let [px, py, pz] = p;
+    let [dx, dy, dz] = d;
+    let ok = kernel_block::<I>(px, py, pz, (k.x, k.y, k.z), s, dx, dy, dz);
+    if ok != u8::MAX {
+        for l in 0..LANES {
+            if ok & (1 << l) == 0 {
+                let r = lane_scalar(px[l], py[l], pz[l], k, s[l]);
+                dx[l] = r.x;
+                dy[l] = r.y;
+                dz[l] = r.z;
+            }
+        }
+    }
+}
+
 /// Batch form of [`run_displacement`] for many tracers and runs sharing a direction `k`
 /// (unit), structure of arrays: lane `i` is the run `p_i → p_i + s_i k` with
 /// `p_i = (px[i], py[i], pz[i])` (swimmer relative to tracer, length) and length
@@ -374,7 +400,6 @@ pub(crate) fn batch_with<I: Isa>(
         py.len() == n && pz.len() == n && dx.len() == n && dy.len() == n && dz.len() == n,
         "run_displacement_batch: slice lengths differ"
     );
-    let (kx, ky, kz) = (k.x, k.y, k.z);
     let blocks = n / LANES;
     for c in 0..blocks {
         let o = c * LANES;
@@ -388,17 +413,7 @@ pub(crate) fn batch_with<I: Isa>(
         for (l, v) in sl.iter_mut().enumerate() {
             *v = s(o + l);
         }
-        let ok = kernel_block::<I>(bpx, bpy, bpz, (kx, ky, kz), &sl, bdx, bdy, bdz);
-        if ok != u8::MAX {
-            for l in 0..LANES {
-                if ok & (1 << l) == 0 {
-                    let d = lane_scalar(bpx[l], bpy[l], bpz[l], k, sl[l]);
-                    bdx[l] = d.x;
-                    bdy[l] = d.y;
-                    bdz[l] = d.z;
-                }
-            }
-        }
+        block_on::<I>([bpx, bpy, bpz], k, &sl, [bdx, bdy, bdz]);
     }
     for i in blocks * LANES..n {
         let d = run_displacement(&Vector3::new(px[i], py[i], pz[i]), k, s(i));

@@ -27,7 +27,7 @@ use super::pieces::{fold_all_on, min_dists_on, Pieces};
 use crate::domain::{
     exit_time_of, segment_min_dist_sq, segment_min_dist_sq_of, Boundary, Cube, Domain,
 };
-use crate::kernel::far_field::batch_with;
+use crate::kernel::far_field::{batch_with, block_on, run_displacement_on};
 #[cfg(doc)]
 use crate::run::run_effect;
 use crate::run::run_effect_on;
@@ -46,16 +46,16 @@ pub(in crate::effects) struct Scratch {
     /// runs that leave (antipodal) and for the periodic runs whose first piece is not
     /// evaluated here (see `first`).
     d2: Vec<f64>,
-    /// Periodic: the length of the lane's first piece (length), the one the main batch
-    /// evaluates (`s`, or the distance to the first face; 0 when `first` is false).
-    len1: Vec<f64>,
     /// Periodic: 1 when the main batch evaluates the lane's first piece (a run that stays, or
     /// one that leaves after a positive distance), 0 for a run that leaves at its start (on a
     /// face, pointing out), whose pieces all come from its fold.
     first: Vec<u8>,
     /// 1 for a lane whose run leaves the cube.
     leave: Vec<u8>,
-    /// Lanes whose run leaves the cube, ascending (the first `n_out` entries are valid).
+    /// Periodic: the `leave` flags of each block of eight lanes as the bits of one byte.
+    leave_bits: Vec<u8>,
+    /// Lanes whose run leaves the cube, ascending (the first `n_out` entries are valid; `nt + 8`
+    /// entries, so that the compaction can write whole blocks).
     out: Vec<u32>,
     /// Periodic folds: the pieces of the runs that leave the cube (lane `out[f]` is folded
     /// lane `f`).
@@ -150,10 +150,10 @@ impl Scratch {
             dy: vec![0.0; nt],
             dz: vec![0.0; nt],
             d2: vec![0.0; nt],
-            len1: vec![0.0; nt],
             first: vec![0; nt],
             leave: vec![0; nt],
-            out: vec![0; nt],
+            leave_bits: Vec::with_capacity(nt.div_ceil(8)),
+            out: vec![0; nt + 8],
             pieces: Pieces::with_capacity(nt),
             excluded: Vec::new(),
         }
@@ -176,12 +176,15 @@ impl Scratch {
         );
     }
 
-    /// Periodic: branch-free pass over the lanes, before the kernels: each lane's first
-    /// piece (the straight run when its end stays in the cube, else the part up to the first
-    /// face, the first piece [`Domain::fold_run`] visits) into `len1`, `first` and `d2`, and
-    /// the lanes that leave the cube compacted into `out`. Returns how many leave.
+    /// Periodic: one branch-free sweep over the lanes: each lane's first piece (the straight
+    /// run when its end stays in the cube, else the part up to the first face, the first piece
+    /// [`Domain::fold_run`] visits), its closest approach² into `d2` and whether it has one
+    /// into `first`, its closed form into `dx, dy, dz` (with `DISPLACE`), and the lanes that
+    /// leave the cube compacted into `out`. Classification and kernel run block by block, so
+    /// each block's pairs are loaded once and the classification's arithmetic overlaps the
+    /// kernel's square roots and division. Returns how many lanes leave.
     #[inline(always)]
-    fn classify_periodic<I: Isa>(
+    fn sweep_periodic<I: Isa, const DISPLACE: bool>(
         &mut self,
         rel: Rel,
         geo: Cube,
@@ -193,56 +196,64 @@ impl Scratch {
             return 0;
         }
         let [px, py, pz] = rel_prefix(rel, nt);
-        let (d2, len1) = (&mut self.d2[..nt], &mut self.len1[..nt]);
+        let d2 = &mut self.d2[..nt];
         let (first, leave) = (&mut self.first[..nt], &mut self.leave[..nt]);
+        let (dx, dy, dz) = (&mut self.dx[..nt], &mut self.dy[..nt], &mut self.dz[..nt]);
+        let bits = &mut self.leave_bits;
+        bits.clear();
         let c = ClassifyRun::new(geo.half, k, s);
-        // Whole blocks of eight lanes in 512-bit vectors where the CPU has them, the rest
-        // lane by lane (the same function, so the same results).
-        let done = if I::WIDE {
-            let cv = c.splat::<I::Wide>();
-            let blocks = nt / 8;
-            for b in 0..blocks {
-                let r = 8 * b..8 * b + 8;
-                let ld = |v: &[f64]| I::load(v[r.clone()].try_into().unwrap());
-                let (inside, l1, m, has) = cv.lane([ld(px), ld(py), ld(pz)]);
-                I::store(l1, (&mut len1[r.clone()]).try_into().unwrap());
+        let cv = c.splat::<I::Wide>();
+        let blocks = nt / 8;
+        for b in 0..blocks {
+            let r = 8 * b..8 * b + 8;
+            let a8 = |v: &[f64]| -> [f64; 8] { v[r.clone()].try_into().unwrap() };
+            let (bx, by, bz) = (a8(px), a8(py), a8(pz));
+            let mut l1 = [0.0; 8];
+            let (has, inside) = if I::WIDE {
+                // Eight lanes in one vector block (AVX2: two registers; AVX-512: one).
+                let (inside, l, m, has) = cv.lane([I::load(&bx), I::load(&by), I::load(&bz)]);
+                I::store(l, &mut l1);
                 I::store(m, (&mut d2[r.clone()]).try_into().unwrap());
-                let (has, inside) = (I::bits(has), I::bits(inside));
+                (I::bits(has), I::bits(inside))
+            } else {
+                let (mut has, mut inside) = (0u8, 0u8);
                 for l in 0..8 {
-                    first[8 * b + l] = (has >> l) & 1;
-                    leave[8 * b + l] = (!inside >> l) & 1;
+                    let (ins, len, m, h) = c.lane([bx[l], by[l], bz[l]]);
+                    l1[l] = len;
+                    d2[8 * b + l] = m;
+                    has |= u8::from(h) << l;
+                    inside |= u8::from(ins) << l;
                 }
+                (has, inside)
+            };
+            first[r.clone()].copy_from_slice(&spread(has));
+            leave[r.clone()].copy_from_slice(&spread(!inside));
+            bits.push(!inside);
+            if DISPLACE {
+                block_on::<I>(
+                    [&bx, &by, &bz],
+                    k,
+                    &l1,
+                    [block8(dx, b), block8(dy, b), block8(dz, b)],
+                );
             }
-            8 * blocks
-        } else {
-            0
-        };
-        for i in done..nt {
+        }
+        let mut tail = 0u8;
+        for i in 8 * blocks..nt {
             let (inside, l1, m, has) = c.lane([px[i], py[i], pz[i]]);
-            len1[i] = l1;
             d2[i] = m;
             first[i] = u8::from(has);
             leave[i] = u8::from(!inside);
+            tail |= u8::from(!inside) << (i - 8 * blocks);
+            if DISPLACE {
+                let d = run_displacement_on::<I>(&Vector3::new(px[i], py[i], pz[i]), k, l1);
+                set(dx, dy, dz, i, d);
+            }
         }
-        I::compact(leave, &mut self.out[..nt])
-    }
-
-    /// Periodic: every lane's first piece (`len1`) in one batch call.
-    #[inline(always)]
-    fn evaluate_first<I: Isa>(&mut self, rel: Rel, k: &Vector3<f64>) {
-        let [px, py, pz] = rel;
-        let nt = self.len1.len();
-        let len1 = &self.len1;
-        batch_with::<I>(
-            &px[..nt],
-            &py[..nt],
-            &pz[..nt],
-            k,
-            |i| len1[i],
-            &mut self.dx,
-            &mut self.dy,
-            &mut self.dz,
-        );
+        if nt > 8 * blocks {
+            bits.push(tail);
+        }
+        compact_bits(bits, &mut self.out)
     }
 
     /// Antipodal: branch-free pass over the lanes after [`Scratch::evaluate`]: the straight runs'
@@ -302,11 +313,7 @@ pub(super) fn run_effects<I: Isa, const DISPLACE: bool>(
     // that stay in the cube), and the folds add the rest. Antipodal: the main batch evaluates
     // the straight runs, and the leaving lanes go through `run_effect`.
     let n_out = if periodic {
-        let n_out = sc.classify_periodic::<I>(rel, geo, k, s);
-        if DISPLACE {
-            sc.evaluate_first::<I>(rel, k);
-        }
-        n_out
+        sc.sweep_periodic::<I, DISPLACE>(rel, geo, k, s)
     } else {
         if DISPLACE {
             sc.evaluate::<I>(rel, k, s);
@@ -323,6 +330,67 @@ pub(super) fn run_effects<I: Isa, const DISPLACE: bool>(
     if !sc.excluded.is_sorted() {
         sc.excluded.sort_unstable();
     }
+}
+
+/// Block `b` of eight lanes of `v`.
+#[inline(always)]
+fn block8(v: &mut [f64], b: usize) -> &mut [f64; 8] {
+    (&mut v[8 * b..8 * b + 8]).try_into().unwrap()
+}
+
+/// The eight bits of `b` as eight bytes 0 or 1 (lane `l` from bit `l`), by a table.
+#[inline(always)]
+fn spread(b: u8) -> [u8; 8] {
+    const TABLE: [u64; 256] = {
+        let mut t = [0u64; 256];
+        let mut b = 0;
+        while b < 256 {
+            let mut l = 0;
+            while l < 8 {
+                t[b] |= (((b >> l) & 1) as u64) << (8 * l);
+                l += 1;
+            }
+            b += 1;
+        }
+        t
+    };
+    TABLE[b as usize].to_le_bytes()
+}
+
+/// The indices of the set bits of `bits` (lane `8 j + l` is bit `l` of `bits[j]`), ascending,
+/// into the front of `out`; returns how many. Branch-free: each byte writes its block's eight
+/// entries from a table of the set bits' positions and advances by their count, so `out` must
+/// have `8 bits.len()` entries or more; entries after the count are unspecified.
+#[inline(always)]
+fn compact_bits(bits: &[u8], out: &mut [u32]) -> usize {
+    const TABLE: [[u8; 8]; 256] = {
+        let mut t = [[0u8; 8]; 256];
+        let mut b = 0;
+        while b < 256 {
+            let (mut l, mut n) = (0, 0);
+            while l < 8 {
+                if (b >> l) & 1 == 1 {
+                    t[b][n] = l as u8;
+                    n += 1;
+                }
+                l += 1;
+            }
+            b += 1;
+        }
+        t
+    };
+    assert!(out.len() >= 8 * bits.len(), "compact_bits: `out` too short");
+    let mut n = 0;
+    for (j, &b) in bits.iter().enumerate() {
+        let idx = &TABLE[b as usize];
+        let dst: &mut [u32; 8] = (&mut out[n..n + 8]).try_into().unwrap();
+        let base = 8 * j as u32;
+        for l in 0..8 {
+            dst[l] = base + u32::from(idx[l]);
+        }
+        n += b.count_ones() as usize;
+    }
+    n
 }
 
 #[inline(always)]
