@@ -7,8 +7,9 @@
 //! - [`SimdPath::Avx512`]: AVX-512F/BW/DQ/VL. The closed form runs on eight lanes at once in one
 //!   512-bit register ([`Real`] for `F64x8`), flags are compacted with a 16-lane compress, and
 //!   the surrounding loops are vectorized by the compiler with the same features;
-//! - [`SimdPath::Avx2`]: the portable lane-by-lane code compiled with AVX2 enabled, so that the
-//!   compiler vectorizes it with 256-bit registers;
+//! - [`SimdPath::Avx2`]: the same eight-lane blocks in two 256-bit registers ([`Real`] for
+//!   `F64x4x2`), flags compacted lane by lane, the surrounding loops vectorized by the compiler
+//!   with AVX2;
 //! - [`SimdPath::Portable`]: the same code for the baseline target (SSE2).
 //!
 //! The choice is made once per pass object, not per call: objects store their [`SimdPath`]
@@ -44,8 +45,9 @@ pub(crate) use avx512::F64x8;
 pub enum SimdPath {
     /// Baseline target, lane by lane (SSE2 on x86-64).
     Portable,
-    /// The lane-by-lane code with AVX2 and FMA enabled (the compiler vectorizes it; no fused
-    /// operations are generated, Rust never contracts `a * b + c`).
+    /// Explicit eight-lane blocks in two 256-bit registers, the rest of the code compiled with
+    /// AVX2 and FMA enabled (no fused operations are generated, Rust never contracts
+    /// `a * b + c`).
     Avx2,
     /// Explicit 512-bit blocks and AVX-512 compaction.
     Avx512,
@@ -136,8 +138,8 @@ pub(crate) trait Isa: Copy {
     /// Whether this path evaluates generic 8-lane blocks in one register ([`Isa::Wide`]).
     const WIDE: bool;
 
-    /// Eight lanes in one register (`F64x8` for AVX-512; for the other paths `f64`, never
-    /// used because [`Isa::WIDE`] is false).
+    /// Eight lanes in vector registers (`F64x8` for AVX-512, `F64x4x2` for AVX2; for the
+    /// portable path `f64`, never used because [`Isa::WIDE`] is false).
     type Wide: Real<Mask = Self::WideMask>;
     /// Its lane mask.
     type WideMask: Copy;
@@ -162,7 +164,7 @@ pub(crate) trait Isa: Copy {
 /// The baseline path.
 #[derive(Clone, Copy)]
 pub(crate) struct Portable;
-/// The AVX2 build of the portable code.
+/// AVX2: explicit blocks in two 256-bit registers.
 #[derive(Clone, Copy)]
 pub(crate) struct Avx2;
 /// Explicit AVX-512.

@@ -6,11 +6,11 @@
 //! A run that stays in the tracer's cube (its end does; then, by convexity, so does the whole
 //! straight run) is one closed-form displacement plus the closest approach of one segment;
 //! otherwise it is folded.
-//! - **Periodic.** A branch-free pass finds each lane's *first piece*: the whole run when its
-//!   end stays in the cube, else its part up to the first face (the exit times are
-//!   [`exit_time`](crate::domain::exit_time)'s multiplications by `1/|k_j|`, computed once per
-//!   run), and compacts the lanes that leave. One batch call evaluates every lane's first
-//!   piece. For the leaving lanes, a second branch-free pass folds the runs that cross one face
+//! - **Periodic.** One branch-free sweep, block by block of eight lanes, finds each lane's
+//!   *first piece* (the whole run when its end stays in the cube, else its part up to the first
+//!   face; the exit times are [`exit_time`](crate::domain::exit_time)'s multiplications by
+//!   `1/|k_j|`, computed once per run) and evaluates its closed form, and the lanes that leave
+//!   are compacted from the block's flag bits. For the leaving lanes, a second branch-free pass folds the runs that cross one face
 //!   once (their second piece), [`Domain::fold_run`] folds the rare others, and one more batch
 //!   call evaluates all those pieces ([`super::pieces`]). Each tracer's pieces are summed in
 //!   order, as [`run_effect`] sums them.
@@ -18,8 +18,8 @@
 //!   finds the lanes whose run leaves the cube, and [`run_effect`] itself for those.
 //!
 //! The classification and the one-crossing folds are written once over the [`Real`] trait and
-//! run in 8-lane vectors on the AVX-512 path ([`crate::simd`]); `docs/performance.md` has the
-//! measurements behind these choices.
+//! run in 8-lane vectors on the AVX2 and AVX-512 paths ([`crate::simd`]); `docs/performance.md`
+//! has the measurements behind these choices.
 
 use nalgebra::Vector3;
 
