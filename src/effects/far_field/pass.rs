@@ -80,7 +80,7 @@ pub(super) fn rel_at(rel: Rel, i: usize) -> Vector3<f64> {
     Vector3::new(rel[0][i], rel[1][i], rel[2][i])
 }
 
-/// The run `(k, s)` as [`Scratch::classify_periodic`] tests it against every lane: the half
+/// The run `(k, s)` as [`Scratch::sweep_periodic`] tests it against every lane: the half
 /// side, `s`, `k`, `s k` and `1/|k_j|` per axis, in `f64` or splatted into vectors.
 #[derive(Clone, Copy)]
 struct ClassifyRun<T> {
