@@ -60,6 +60,8 @@ pub(crate) struct ChainBuf {
     /// correlation is one dot product of the slice with itself shifted by `3l`; then
     /// [`DOT_CHUNK`] zeros, so that every such dot product runs over whole chunks.
     pub(crate) d: Vec<f64>,
+    /// Scratch for one sample's integrands ([`ChainBuf::tally`]).
+    pub(crate) vals: Vec<f64>,
 }
 
 /// Partial sums of [`dot`], and the zero padding of [`ChainBuf::d`].
@@ -82,6 +84,7 @@ impl ChainBuf {
             s: vec![0.0; m],
             x: vec![Vector3::zeros(); m + 1],
             d: vec![0.0; 3 * m + DOT_CHUNK],
+            vals: Vec::new(),
         }
     }
 
@@ -143,40 +146,29 @@ impl ChainBuf {
         domain: &Domain,
         v: usize,
         prop: &Proposal,
-        (mut q, w_vertex): (f64, f64),
+        (q, w_vertex): (f64, f64),
         eps2: f64,
         excluded: &mut u64,
     ) -> f64 {
-        let m = self.k.len();
-        for j in v..m {
-            let e = run_effect_on::<I>(domain, &self.x[j], &self.k[j], self.s[j]);
-            self.x[j + 1] = e.end;
-            q += w_vertex * prop.radial_density(e.end.norm_squared());
-            record(&mut self.d, excluded, j, &e, eps2);
-        }
-        for j in (0..v).rev() {
-            let e = run_effect_on::<I>(domain, &self.x[j + 1], &(-self.k[j]), self.s[j]);
-            self.x[j] = e.end;
-            q += w_vertex * prop.radial_density(e.end.norm_squared());
-            record(&mut self.d, excluded, j, &e, eps2);
-        }
-        q
+        let q = self.forward::<I>(domain, v, (prop, w_vertex), (q, eps2), excluded);
+        self.backward::<I>(domain, v, (prop, w_vertex), (q, eps2), excluded)
     }
 
     /// Evaluate the runs after the placed vertex `v` forwards (from `x_v`), setting
-    /// `x_{v+1..M}` and their displacements; returns `Σ w_vertex q_radial(x_j)` over the vertices
-    /// it reached. With [`ChainBuf::backward`], the two halves of [`ChainBuf::evaluate`], so that
-    /// an antithetic partner re-evaluates only the half it changed.
+    /// `x_{v+1..M}` and their displacements; returns `q0 + Σ w_vertex q_radial(x_j)` over the
+    /// vertices it reached, added in order. With [`ChainBuf::backward`], the two halves of
+    /// [`ChainBuf::evaluate`], so that an antithetic partner re-evaluates only the half it
+    /// changed.
     #[inline(always)]
     pub(crate) fn forward<I: Isa>(
         &mut self,
         domain: &Domain,
         v: usize,
         (prop, w_vertex): (&Proposal, f64),
-        eps2: f64,
+        (q0, eps2): (f64, f64),
         excluded: &mut u64,
     ) -> f64 {
-        let mut q = 0.0;
+        let mut q = q0;
         for j in v..self.k.len() {
             let e = run_effect_on::<I>(domain, &self.x[j], &self.k[j], self.s[j]);
             self.x[j + 1] = e.end;
@@ -193,10 +185,10 @@ impl ChainBuf {
         domain: &Domain,
         v: usize,
         (prop, w_vertex): (&Proposal, f64),
-        eps2: f64,
+        (q0, eps2): (f64, f64),
         excluded: &mut u64,
     ) -> f64 {
-        let mut q = 0.0;
+        let mut q = q0;
         for j in (0..v).rev() {
             let e = run_effect_on::<I>(domain, &self.x[j + 1], &(-self.k[j]), self.s[j]);
             self.x[j] = e.end;
@@ -215,29 +207,22 @@ impl ChainBuf {
         let c0 = dot(&self.d[..n0], &self.d[..n0]) / m as f64;
         out[0] = finite_or_zero(c0 * w);
         for (l, o) in out.iter_mut().enumerate().take(lags as usize + 1).skip(1) {
+            // Terms past run `m − 1 − l` on the left pair with the padding on the right.
             let n3 = padded(3 * (m - l));
             let cl = dot(&self.d[..n3], &self.d[3 * l..3 * l + n3]) / (m - l) as f64;
             *o = finite_or_zero(2.0 * cl * w);
         }
     }
 
-    /// The sample's integrands with importance weight `w`, into the block's tallies.
+    /// The sample's integrands with importance weight `w` ([`ChainBuf::integrands`]), into the
+    /// block's tallies ([`push_integrands`]).
     #[inline(always)]
-    pub(crate) fn tally(&self, lags: u32, w: f64, t: &mut BlockTally) {
-        let m = self.k.len();
-        let n0 = padded(3 * m);
-        let c0 = dot(&self.d[..n0], &self.d[..n0]) / m as f64;
-        let single = finite_or_zero(c0 * w);
-        let mut long = single;
-        for l in 1..=lags as usize {
-            // Terms past run `m − 1 − l` on the left pair with the padding on the right.
-            let n3 = padded(3 * (m - l));
-            let cl = dot(&self.d[..n3], &self.d[3 * l..3 * l + n3]) / (m - l) as f64;
-            let c = finite_or_zero(2.0 * cl * w);
-            t.lags[l - 1].push(c);
-            long += c;
-        }
-        t.pair.push(long, single);
+    pub(crate) fn tally(&mut self, lags: u32, w: f64, t: &mut BlockTally) {
+        let mut vals = std::mem::take(&mut self.vals);
+        vals.resize(lags as usize + 1, 0.0);
+        self.integrands(lags, w, &mut vals);
+        push_integrands(&vals, t);
+        self.vals = vals;
     }
 }
 

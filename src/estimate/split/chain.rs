@@ -177,6 +177,7 @@ impl SplitBuf {
                 s: vec![0.0; m],
                 x: vec![Vector3::zeros(); m + 1],
                 d: vec![0.0; 3 * m + DOT_CHUNK],
+                vals: Vec::new(),
             },
             total: vec![0.0; 3 * m + DOT_CHUNK],
             rr: vec![0.0; 3 * m + DOT_CHUNK],
