@@ -170,10 +170,7 @@ impl ChainBuf {
     ) -> f64 {
         let mut q = q0;
         for j in v..self.k.len() {
-            let e = run_effect_on::<I>(domain, &self.x[j], &self.k[j], self.s[j]);
-            self.x[j + 1] = e.end;
-            q += w_vertex * prop.radial_density(e.end.norm_squared());
-            record(&mut self.d, excluded, j, &e, eps2);
+            q += self.step::<I>(domain, j, true, (prop, w_vertex), eps2, excluded);
         }
         q
     }
@@ -190,12 +187,33 @@ impl ChainBuf {
     ) -> f64 {
         let mut q = q0;
         for j in (0..v).rev() {
-            let e = run_effect_on::<I>(domain, &self.x[j + 1], &(-self.k[j]), self.s[j]);
-            self.x[j] = e.end;
-            q += w_vertex * prop.radial_density(e.end.norm_squared());
-            record(&mut self.d, excluded, j, &e, eps2);
+            q += self.step::<I>(domain, j, false, (prop, w_vertex), eps2, excluded);
         }
         q
+    }
+
+    /// Run `j` of the chain, forwards from `x_j` (setting `x_{j+1}`) or backwards from
+    /// `x_{j+1}` along `−k_j` (setting `x_j`); records its displacement and returns the radial
+    /// density of the vertex it reached, times `w_vertex`.
+    #[inline(always)]
+    fn step<I: Isa>(
+        &mut self,
+        domain: &Domain,
+        j: usize,
+        forward: bool,
+        (prop, w_vertex): (&Proposal, f64),
+        eps2: f64,
+        excluded: &mut u64,
+    ) -> f64 {
+        let (from, to, k) = if forward {
+            (j, j + 1, self.k[j])
+        } else {
+            (j + 1, j, -self.k[j])
+        };
+        let e = run_effect_on::<I>(domain, &self.x[from], &k, self.s[j]);
+        self.x[to] = e.end;
+        record(&mut self.d, excluded, j, &e, eps2);
+        w_vertex * prop.radial_density(e.end.norm_squared())
     }
 
     /// The sample's integrands with importance weight `w`: `out[0]` the single-run one,
