@@ -150,44 +150,29 @@ impl ChainBuf {
         eps2: f64,
         excluded: &mut u64,
     ) -> f64 {
-        let q = self.forward::<I>(domain, v, (prop, w_vertex), (q, eps2), excluded);
-        self.backward::<I>(domain, v, (prop, w_vertex), (q, eps2), excluded)
+        let q = self.half::<I>(domain, (v, true), (prop, w_vertex), (q, eps2), excluded);
+        self.half::<I>(domain, (v, false), (prop, w_vertex), (q, eps2), excluded)
     }
 
-    /// Evaluate the runs after the placed vertex `v` forwards (from `x_v`), setting
-    /// `x_{v+1..M}` and their displacements; returns `q0 + Σ w_vertex q_radial(x_j)` over the
-    /// vertices it reached, added in order. With [`ChainBuf::backward`], the two halves of
-    /// [`ChainBuf::evaluate`], so that an antithetic partner re-evaluates only the half it
-    /// changed.
+    /// Evaluate one half of the chain outward from the placed vertex `v`: with `forward`, the
+    /// runs after it from `x_v` (setting `x_{v+1..M}`), else the runs before it backwards
+    /// (setting `x_{v−1}..x_0`). Records their displacements and returns
+    /// `q0 + Σ w_vertex q_radial(x_j)` over the vertices reached, added in order. The two halves
+    /// make [`ChainBuf::evaluate`]; an antithetic partner re-evaluates only the half it changed.
     #[inline(always)]
-    pub(crate) fn forward<I: Isa>(
+    pub(crate) fn half<I: Isa>(
         &mut self,
         domain: &Domain,
-        v: usize,
+        (v, forward): (usize, bool),
         (prop, w_vertex): (&Proposal, f64),
         (q0, eps2): (f64, f64),
         excluded: &mut u64,
     ) -> f64 {
+        let n = if forward { self.k.len() - v } else { v };
         let mut q = q0;
-        for j in v..self.k.len() {
-            q += self.step::<I>(domain, j, true, (prop, w_vertex), eps2, excluded);
-        }
-        q
-    }
-
-    /// The runs before the placed vertex `v`, backwards from `x_v` (see [`ChainBuf::forward`]).
-    #[inline(always)]
-    pub(crate) fn backward<I: Isa>(
-        &mut self,
-        domain: &Domain,
-        v: usize,
-        (prop, w_vertex): (&Proposal, f64),
-        (q0, eps2): (f64, f64),
-        excluded: &mut u64,
-    ) -> f64 {
-        let mut q = q0;
-        for j in (0..v).rev() {
-            q += self.step::<I>(domain, j, false, (prop, w_vertex), eps2, excluded);
+        for i in 0..n {
+            let j = if forward { v + i } else { v - 1 - i };
+            q += self.step::<I>(domain, j, forward, (prop, w_vertex), eps2, excluded);
         }
         q
     }

@@ -391,8 +391,8 @@ fn run_antithetic<I: Isa, R: rand::Rng + ?Sized>(
         let v = b.place(prop, domain, rng);
         let q_v = prop.w_uniform * prop.inv_volume
             + w_vertex * prop.radial_density(b.x[v].norm_squared());
-        let fwd = b.forward::<I>(domain, v, pw, (0.0, eps2), &mut t.excluded);
-        let bwd = b.backward::<I>(domain, v, pw, (0.0, eps2), &mut t.excluded);
+        let fwd = b.half::<I>(domain, (v, true), pw, (0.0, eps2), &mut t.excluded);
+        let bwd = b.half::<I>(domain, (v, false), pw, (0.0, eps2), &mut t.excluded);
         b.integrands(lags, weight(q_v + fwd + bwd), &mut first);
         if v == 0 || v == m {
             push_integrands(&first, t);
@@ -400,10 +400,10 @@ fn run_antithetic<I: Isa, R: rand::Rng + ?Sized>(
         }
         let q2 = if m - v <= v {
             b.k[v] = -b.k[v];
-            q_v + b.forward::<I>(domain, v, pw, (0.0, eps2), &mut unused) + bwd
+            q_v + b.half::<I>(domain, (v, true), pw, (0.0, eps2), &mut unused) + bwd
         } else {
             b.k[v - 1] = -b.k[v - 1];
-            q_v + fwd + b.backward::<I>(domain, v, pw, (0.0, eps2), &mut unused)
+            q_v + fwd + b.half::<I>(domain, (v, false), pw, (0.0, eps2), &mut unused)
         };
         b.integrands(lags, weight(q2), &mut second);
         for (a, c) in first.iter_mut().zip(&second) {
